@@ -1,0 +1,1 @@
+"""Co-simulation orchestrator, bus and command-line interface."""
