@@ -1,0 +1,184 @@
+"""Build FMI 2.0 Co-Simulation FMUs from the Modelica sources in ``fmus/modelica``.
+
+Pipeline (each step in its own module)::
+
+    sources.CompilationUnit      *.mo files -> one source text, with a way back to file:line
+    compile.compile_model        rumoca 0.9.13 -> C file + modelDescription.xml + flat DAE
+    binding_unfold               keep parameter-dependent bindings as expressions (recompile)
+    dependents                   cosim_update_dependents() from rumoca's initialize_defaults()
+    model_description.repair     a modelDescription.xml that passes fmpy's validator
+    runtime/cosim_runtime.c      RK4 fmi2DoStep with sub-step parameter and events
+    gcc                          one shared object, zipped with sources into <Model>.fmu
+
+An FMU is rebuilt only when its key changes: a SHA-256 over the Modelica
+sources, the model name, this package's build code and the toolchain versions.
+The key is the FMU's ``guid``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+from . import model_description, toolchain
+from .binding_unfold import folded_bindings, unfold
+from .build_error import BuildError
+from .compile import GeneratedModel, compile_model
+from .dependents import derive_dependents
+from .sources import CompilationUnit
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+MODELICA_DIR = PACKAGE_DIR / "modelica"
+BUILD_DIR = PACKAGE_DIR / "build"
+RUNTIME_C = PACKAGE_DIR / "runtime" / "cosim_runtime.c"
+MODELS = ("SingleWheelRig",)
+"""The plant models of this project, built by ``rover-cosim build-fmu`` without arguments."""
+
+# rumoca entry points that the runtime replaces or calls under a new name.
+_RENAMED_ENTRY_POINTS = (
+    "fmi2Instantiate", "fmi2FreeInstance", "fmi2Reset", "fmi2GetReal", "fmi2SetReal",
+    "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2DoStep",
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+)
+
+
+def build_fmu(model: str, source_dir: Path = MODELICA_DIR, out_dir: Path = BUILD_DIR,
+              force: bool = False) -> Path:
+    """Build ``out_dir/<model>.fmu`` from the ``*.mo`` files of ``source_dir``.
+
+    Returns the FMU path. Does nothing when the FMU exists with the current
+    build key (unless ``force``). Raises BuildError with a message naming the
+    file and line when a source does not compile, and when the toolchain is
+    missing or not the pinned one.
+    """
+    rumoca_version = toolchain.rumoca_version()
+    gcc = toolchain.gcc_path()
+    unit = CompilationUnit.from_directory(Path(source_dir))
+    key = build_key(unit, model, rumoca_version, toolchain.gcc_version())
+    fmu_path = Path(out_dir) / f"{model}.fmu"
+    if not force and fmu_guid(fmu_path) == key:
+        return fmu_path
+    generated = _compile_with_unfolded_bindings(unit, model)
+    with tempfile.TemporaryDirectory(prefix=f"fmu-{model}-") as staging:
+        _stage(Path(staging), generated, key, gcc)
+        _zip(Path(staging), fmu_path)
+    _validate(fmu_path)
+    return fmu_path
+
+
+def build_key(unit: CompilationUnit, model: str, rumoca_version: str, gcc_version: str) -> str:
+    """SHA-256 of everything an FMU depends on (its sources, build code, toolchain)."""
+    h = hashlib.sha256()
+    for part in (unit.digest(), model, rumoca_version, gcc_version, platform.machine()):
+        h.update(part.encode())
+        h.update(b"\0")
+    for path in sorted(PACKAGE_DIR.glob("*.py")) + [RUNTIME_C]:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def fmu_guid(fmu_path: Path) -> str | None:
+    """The guid recorded in an existing FMU, or None if there is no readable FMU."""
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            text = archive.read("modelDescription.xml").decode()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+    import xml.etree.ElementTree as ET
+    return ET.fromstring(text).get("guid")
+
+
+def _compile_with_unfolded_bindings(unit: CompilationUnit, model: str) -> GeneratedModel:
+    generated = compile_model(unit, model)
+    spans = folded_bindings(generated.dae, unit)
+    if not spans:
+        return generated
+    unfolded = unfold(unit, spans)
+    generated = compile_model(unfolded, model)
+    still_folded = folded_bindings(generated.dae, unfolded)
+    if still_folded:
+        start, _ = still_folded[0]
+        raise BuildError(f"{unfolded.location_of_offset(start)}: rumoca folded a "
+                         "parameter-dependent binding to a constant; it would not follow "
+                         "its parameters")
+    return generated
+
+
+def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str) -> None:
+    import xml.etree.ElementTree as ET
+    identifier = ET.fromstring(generated.model_description).find("CoSimulation").get(
+        "modelIdentifier")
+    dependents = derive_dependents(generated.c_source)
+    substep_vr = 1 + max(int(v.get("valueReference")) for v in
+                         ET.fromstring(generated.model_description).iter("ScalarVariable"))
+    try:
+        description = model_description.repair(
+            generated.model_description, guid=key,
+            calculated_parameters=dependents.parameters,
+            calculated_starts=dependents.states, substep_vr=substep_vr)
+    except ValueError as err:
+        raise BuildError(f"{generated.name}: {err}") from None
+    sources = staging / "sources"
+    sources.mkdir()
+    (staging / "modelDescription.xml").write_text(description)
+    (sources / f"{identifier}_rumoca.c").write_text(generated.c_source)
+    shutil.copy(RUNTIME_C, sources / RUNTIME_C.name)
+    (sources / f"{identifier}_fmu.c").write_text(
+        _fmu_c_source(identifier, key, substep_vr, dependents.c_function))
+    _write_build_info(staging, generated.name, key)
+    binaries = staging / "binaries" / "linux64"
+    binaries.mkdir(parents=True)
+    _gcc(gcc, sources / f"{identifier}_fmu.c", binaries / f"{identifier}.so")
+
+
+def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str) -> str:
+    renames = "".join(f"#define {n} rumoca_{n}\n" for n in _RENAMED_ENTRY_POINTS)
+    undefs = "".join(f"#undef {n}\n" for n in _RENAMED_ENTRY_POINTS)
+    return (f"/* {identifier}: rumoca's C code with the rover-cosim Co-Simulation runtime.\n"
+            f" * Generated by fmus/build.py; do not edit. */\n"
+            f'#define COSIM_GUID "{key}"\n#define COSIM_VR_SUBSTEP {substep_vr}\n'
+            f'{renames}#include "{identifier}_rumoca.c"\n{undefs}\n'
+            f'{dependents_c}\n#include "cosim_runtime.c"\n')
+
+
+def _gcc(gcc: str, source: Path, target: Path) -> None:
+    command = [gcc, "-shared", "-fPIC", "-O2", "-std=gnu11", "-w", "-o", str(target),
+               str(source), "-lm"]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        detail = "\n".join(result.stderr.strip().splitlines()[:20])
+        raise BuildError(f"{source.name}: gcc failed on the generated C code:\n{detail}")
+
+
+def _write_build_info(staging: Path, model: str, key: str) -> None:
+    resources = staging / "resources"
+    resources.mkdir()
+    info = {"model": model, "build_key": key, "rumoca": toolchain.RUMOCA_VERSION,
+            "gcc": toolchain.gcc_version(), "machine": platform.machine()}
+    (resources / "build-info.json").write_text(json.dumps(info, indent=2) + "\n")
+
+
+def _zip(staging: Path, fmu_path: Path) -> None:
+    fmu_path.parent.mkdir(parents=True, exist_ok=True)
+    partial = fmu_path.with_suffix(".fmu.partial")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in sorted(staging.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(staging).as_posix())
+    partial.replace(fmu_path)
+
+
+def _validate(fmu_path: Path) -> None:
+    from fmpy.validation import validate_fmu
+    problems = validate_fmu(str(fmu_path))
+    if problems:
+        fmu_path.unlink()
+        raise BuildError(f"{fmu_path.name} failed FMI validation:\n" + "\n".join(problems))

@@ -1,0 +1,234 @@
+/*
+ * Co-Simulation runtime for rumoca 0.9.13 FMUs.
+ *
+ * This file is included by the generated `<Model>_fmu.c` AFTER rumoca's own
+ * C file (whose FMI entry points were renamed to `rumoca_fmi2*`) and AFTER the
+ * generated `cosim_update_dependents()`. It replaces the entry points whose
+ * rumoca behaviour is wrong for Co-Simulation (see
+ * shared/notes/modelica-toolchain.md):
+ *
+ *   fmi2DoStep        classic fixed-step RK4 (rumoca: forward Euler), with a
+ *                     sub-step that is the FMU parameter `cosim.substep`;
+ *                     events (state events at sub-step ends, time events
+ *                     exactly) are handled with rumoca's own Model Exchange
+ *                     event machinery (rumoca: none in Co-Simulation).
+ *   fmi2ExitInitializationMode
+ *                     re-evaluates parameter bindings and start expressions
+ *                     from the parameters set before initialization (rumoca:
+ *                     evaluated once at instantiation), then performs the
+ *                     initial event iteration.
+ *   fmi2Instantiate / fmi2FreeInstance / fmi2Reset / fmi2GetReal / fmi2SetReal
+ *                     allocate and serve the runtime's own per-instance data.
+ *
+ * Everything else is rumoca's code, unchanged.
+ */
+
+#define COSIM_VR_SUBSTEP (VR_M + N_DISCRETE_VAL)
+#define COSIM_DEFAULT_SUBSTEP 2.5e-4
+#define COSIM_MAX_EVENT_ITERATIONS 100
+
+typedef struct {
+    ModelInstance model;   /* first member: rumoca's functions see a ModelInstance* */
+    double substep;        /* maximum RK4 sub-step (s), FMU parameter cosim.substep */
+    double x0[N_STATES > 0 ? N_STATES : 1];
+    double k_sum[N_STATES > 0 ? N_STATES : 1];
+    fmi2Boolean next_event_defined;
+    double next_event_time;
+    const fmi2CallbackFunctions* callbacks;
+} CosimInstance;
+
+static void cosim_log_error(CosimInstance* ci, const char* message) {
+    if (ci->callbacks && ci->callbacks->logger) {
+        ci->callbacks->logger(ci->callbacks->componentEnvironment, ci->model.instance_name,
+                              fmi2Error, "logError", "%s", message);
+    }
+}
+
+FMI2_EXPORT fmi2Component fmi2Instantiate(
+    fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+    fmi2String fmuResourceLocation, const fmi2CallbackFunctions* functions,
+    fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)fmuResourceLocation; (void)visible; (void)loggingOn;
+    if (fmuType != fmi2CoSimulation || strcmp(fmuGUID, COSIM_GUID) != 0) {
+        return NULL;
+    }
+    CosimInstance* ci = (CosimInstance*)calloc(1, sizeof(CosimInstance));
+    if (!ci) return NULL;
+    ci->model.instance_name = instanceName;
+    ci->model.guid = fmuGUID;
+    ci->model.fmu_type = fmuType;
+    ci->model.state = modelInstantiated;
+    ci->substep = COSIM_DEFAULT_SUBSTEP;
+    ci->callbacks = functions;
+    initialize_defaults(&ci->model);
+    return (fmi2Component)ci;
+}
+
+FMI2_EXPORT void fmi2FreeInstance(fmi2Component c) {
+    free(c);
+}
+
+FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+    CosimInstance* ci = (CosimInstance*)c;
+    initialize_defaults(&ci->model);
+    ci->model.state = modelInstantiated;
+    ci->substep = COSIM_DEFAULT_SUBSTEP;
+    ci->next_event_defined = 0;
+    return fmi2OK;
+}
+
+FMI2_EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[],
+                                   size_t nvr, fmi2Real value[]) {
+    CosimInstance* ci = (CosimInstance*)c;
+    if (ci->model.state & (modelInstantiated | modelInitializationMode)) {
+        cosim_update_dependents(&ci->model);
+        ci->model.dirty_values = 1;
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == COSIM_VR_SUBSTEP) {
+            value[i] = ci->substep;
+        } else {
+            fmi2Status s = rumoca_fmi2GetReal(c, &vr[i], 1, &value[i]);
+            if (s != fmi2OK) return s;
+        }
+    }
+    return fmi2OK;
+}
+
+FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[],
+                                   size_t nvr, const fmi2Real value[]) {
+    CosimInstance* ci = (CosimInstance*)c;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] == COSIM_VR_SUBSTEP) {
+            if (!(value[i] > 0.0) || !isfinite(value[i])) {
+                cosim_log_error(ci, "cosim.substep must be a positive finite time in s");
+                return fmi2Error;
+            }
+            ci->substep = value[i];
+        } else {
+            fmi2Status s = rumoca_fmi2SetReal(c, &vr[i], 1, &value[i]);
+            if (s != fmi2OK) return s;
+        }
+    }
+    return fmi2OK;
+}
+
+/* Event iteration at the current time: rumoca's Model Exchange event mode. */
+static fmi2Status cosim_event_iteration(CosimInstance* ci) {
+    fmi2EventInfo info;
+    rumoca_fmi2EnterEventMode(ci);
+    for (int it = 0; it < COSIM_MAX_EVENT_ITERATIONS; it++) {
+        memset(&info, 0, sizeof info);
+        rumoca_fmi2NewDiscreteStates(ci, &info);
+        if (!info.newDiscreteStatesNeeded) {
+            ci->next_event_defined = info.nextEventTimeDefined;
+            ci->next_event_time = info.nextEventTime;
+            rumoca_fmi2EnterContinuousTimeMode(ci);
+            compute_derivatives(&ci->model);
+            return fmi2OK;
+        }
+    }
+    cosim_log_error(ci, "event iteration did not converge");
+    return fmi2Error;
+}
+
+FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    CosimInstance* ci = (CosimInstance*)c;
+    cosim_update_dependents(&ci->model);
+    ci->model.state = modelInitializationMode;
+    return fmi2OK;
+}
+
+FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    CosimInstance* ci = (CosimInstance*)c;
+    cosim_update_dependents(&ci->model);
+    compute_derivatives(&ci->model);
+    fmi2Status s = rumoca_fmi2ExitInitializationMode(c);
+    if (s != fmi2OK) return s;
+    return cosim_event_iteration(ci);
+}
+
+/* Set time and states, evaluate the derivatives into m->xdot. */
+static void cosim_eval(ModelInstance* m, double t, const double* x) {
+#if N_STATES > 0
+    if (x != m->x) memcpy(m->x, x, sizeof(double) * N_STATES);
+#endif
+    m->time = t;
+    m->dirty_values = 1;
+    compute_derivatives(m);
+}
+
+/* One classic RK4 step of length h from (t, m->x). On entry m->xdot must hold
+ * the derivatives at (t, m->x) (k1); on exit m->x, m->xdot and the outputs are
+ * those of t + h, so the next sub-step reuses them as its k1. */
+static void cosim_rk4_step(CosimInstance* ci, double t, double h) {
+    ModelInstance* m = &ci->model;
+#if N_STATES > 0
+    double stage[N_STATES];
+    memcpy(ci->x0, m->x, sizeof ci->x0);
+    for (int i = 0; i < N_STATES; i++) {
+        ci->k_sum[i] = m->xdot[i];
+        stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
+    }
+    cosim_eval(m, t + 0.5 * h, stage);                          /* k2 */
+    for (int i = 0; i < N_STATES; i++) {
+        ci->k_sum[i] += 2.0 * m->xdot[i];
+        stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
+    }
+    cosim_eval(m, t + 0.5 * h, stage);                          /* k3 */
+    for (int i = 0; i < N_STATES; i++) {
+        ci->k_sum[i] += 2.0 * m->xdot[i];
+        stage[i] = ci->x0[i] + h * m->xdot[i];
+    }
+    cosim_eval(m, t + h, stage);                                /* k4 */
+    for (int i = 0; i < N_STATES; i++) {
+        stage[i] = ci->x0[i] + h / 6.0 * (ci->k_sum[i] + m->xdot[i]);
+    }
+    cosim_eval(m, t + h, stage);
+#else
+    cosim_eval(m, t + h, m->x);
+#endif
+}
+
+static int cosim_states_finite(const ModelInstance* m) {
+    for (int i = 0; i < N_STATES; i++) {
+        if (!isfinite(m->x[i])) return 0;
+    }
+    return 1;
+}
+
+FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real step,
+                                  fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    CosimInstance* ci = (CosimInstance*)c;
+    if (!(step > 0.0)) return fmi2Error;
+    const double t_end = t_start + step;
+    /* Uniform sub-steps: the same communication step always integrates the same way. */
+    const long n_sub = (long)ceil(step / ci->substep - 1e-9);
+    const double h = step / (double)n_sub;
+    double t = t_start;
+    cosim_eval(&ci->model, t, ci->model.x);   /* inputs may have changed since the last step */
+    for (long k = 0; k < n_sub; k++) {
+        double t_next = (k == n_sub - 1) ? t_end : t_start + (double)(k + 1) * h;
+        int time_event = ci->next_event_defined && ci->next_event_time <= t_next
+                         && ci->next_event_time > t;
+        if (time_event) {
+            /* Split the sub-step so a time event is met exactly. */
+            cosim_rk4_step(ci, t, ci->next_event_time - t);
+            t = ci->next_event_time;
+            if (cosim_event_iteration(ci) != fmi2OK) return fmi2Error;
+        }
+        cosim_rk4_step(ci, t, t_next - t);
+        t = t_next;
+        fmi2Boolean enter_event = 0, terminate = 0;
+        rumoca_fmi2CompletedIntegratorStep(c, 1, &enter_event, &terminate);
+        if (enter_event && cosim_event_iteration(ci) != fmi2OK) return fmi2Error;
+        if (!cosim_states_finite(&ci->model)) {
+            cosim_log_error(ci, "a continuous state became NaN or infinite");
+            return fmi2Error;
+        }
+    }
+    ci->model.time = t_end;
+    return fmi2OK;
+}
