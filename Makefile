@@ -1,0 +1,28 @@
+# The two commands of the README, and the benchmarks. Everything is installed
+# into .venv from PyPI; a fresh machine needs only python3 and gcc.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+INSTALLED := $(VENV)/.installed
+
+.PHONY: demo test bench fmus clean
+
+$(INSTALLED): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	touch $@
+
+fmus: $(INSTALLED)
+	$(BIN)/rover-cosim build-fmu
+
+demo: fmus
+	$(BIN)/rover-cosim rig --out results/single-wheel-rig
+
+test: fmus
+	$(BIN)/python -m pytest
+
+bench: fmus
+	$(BIN)/python benchmarks/bench_single_wheel_rig.py
+
+clean:
+	rm -rf $(VENV) fmus/build

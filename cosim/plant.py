@@ -1,0 +1,100 @@
+"""A plant FMU as a system with named input and output ports.
+
+A thin, explicit layer over fmpy's ``FMU2Slave``: the instance is set up once,
+parameters are applied before initialization, and each ``step`` advances the
+plant by one communication step of an integer tick grid (``t_k = k * dt``;
+time is never accumulated in floating point).
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+
+class PlantError(RuntimeError):
+    """The plant FMU refused a call or produced a non-finite output."""
+
+
+class FmuPlant:
+    """An FMI 2.0 Co-Simulation plant stepped on a fixed tick grid.
+
+    Ports: ``input_names`` (all ``causality="input"`` variables) and
+    ``output_names`` (all ``causality="output"`` variables), in model
+    description order. ``units`` and ``descriptions`` map every variable name
+    to its unit (SI) and description.
+    """
+
+    def __init__(self, fmu_path: Path, step_size: float = 1e-3,
+                 parameters: Mapping[str, float] | None = None,
+                 instance_name: str = "plant"):
+        self.fmu_path = Path(fmu_path)
+        self.step_size = float(step_size)
+        description = read_model_description(str(fmu_path))
+        self.guid = description.guid
+        variables = {v.name: v for v in description.modelVariables}
+        self._vr = {name: v.valueReference for name, v in variables.items()}
+        self.units = {name: (v.unit or "") for name, v in variables.items()}
+        self.descriptions = {name: (v.description or "") for name, v in variables.items()}
+        self.parameter_names = tuple(n for n, v in variables.items() if v.causality == "parameter")
+        self.input_names = tuple(n for n, v in variables.items() if v.causality == "input")
+        self.output_names = tuple(n for n, v in variables.items() if v.causality == "output")
+        self._input_vrs = [self._vr[n] for n in self.input_names]
+        self._output_vrs = [self._vr[n] for n in self.output_names]
+        self._unzipped = extract(str(fmu_path))
+        self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._unzipped,
+                              modelIdentifier=description.coSimulation.modelIdentifier,
+                              instanceName=instance_name)
+        self._fmu.instantiate()
+        self._fmu.setupExperiment(startTime=0.0)
+        self._apply_parameters(dict(parameters or {}))
+        self._fmu.enterInitializationMode()
+        self._fmu.exitInitializationMode()
+
+    def _apply_parameters(self, parameters: dict[str, float]) -> None:
+        unknown = sorted(set(parameters) - set(self.parameter_names))
+        if unknown:
+            raise KeyError(f"{self.fmu_path.name} has no parameter(s) {', '.join(unknown)}")
+        if parameters:
+            self._fmu.setReal([self._vr[n] for n in parameters],
+                              [float(v) for v in parameters.values()])
+
+    def get(self, names: Sequence[str]) -> np.ndarray:
+        """Current values of any variables (parameters, states, outputs)."""
+        return np.asarray(self._fmu.getReal([self._vr[n] for n in names]))
+
+    def outputs(self) -> np.ndarray:
+        """The output port, in ``output_names`` order; PlantError if not finite."""
+        values = np.asarray(self._fmu.getReal(self._output_vrs))
+        if not np.all(np.isfinite(values)):
+            bad = [n for n, v in zip(self.output_names, values) if not np.isfinite(v)]
+            raise PlantError(f"plant output(s) not finite: {', '.join(bad)}")
+        return values
+
+    def set_inputs(self, values: Sequence[float]) -> None:
+        """The input port, in ``input_names`` order."""
+        self._fmu.setReal(self._input_vrs, list(values))
+
+    def step(self, tick: int) -> None:
+        """Advance from ``t = tick*dt`` to ``(tick+1)*dt``."""
+        try:
+            self._fmu.doStep(currentCommunicationPoint=tick * self.step_size,
+                             communicationStepSize=self.step_size)
+        except Exception as err:  # fmpy raises on any non-OK status
+            raise PlantError(f"fmi2DoStep failed at tick {tick}: {err}") from None
+
+    def close(self) -> None:
+        self._fmu.terminate()
+        self._fmu.freeInstance()
+        shutil.rmtree(self._unzipped, ignore_errors=True)
+
+    def __enter__(self) -> "FmuPlant":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,1 @@
+"""Modelica sources of the rover plant and the build that turns them into FMUs."""
