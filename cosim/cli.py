@@ -32,7 +32,7 @@ def _rig(args: argparse.Namespace) -> int:
     figure = plot_rig(frame, out / "single_wheel_rig.png")
     final = frame.iloc[-1]
     print(f"SingleWheelRig, {args.stop_time:g} s: x = {final['x']:.3f} m, "
-          f"sinkage = {1e3 * final['d']:.2f} mm, F_N = {final['F_N']:.1f} N")
+          f"sinkage = {1e3 * final['sinkage']:.2f} mm, F_N = {final['F_N']:.1f} N")
     print(f"results: {out / 'results.parquet'}\nplot:    {figure}")
     return 0
 

@@ -21,14 +21,14 @@ RIG_PARAMETERS = {
     "drive_mode": 1.0,                  # rate servo
     "alpha_1": float(np.deg2rad(8.0)),  # rad, slope after kink 1
     "alpha_2": float(np.deg2rad(20.0)), # rad, slope after kink 2
-    "x_kink1": 0.40,                    # m, reached at about 9 s
-    "x_kink2": 1.20,                    # m, reached at about 22 s
+    "x_kink1": 0.40,                    # m, reached at about 10 s
+    "x_kink2": 0.60,                    # m, reached at about 20 s
 }
 
 
 @dataclasses.dataclass(frozen=True)
 class RigRun:
-    duration: float = 30.0        # s
+    duration: float = 40.0        # s
     step_size: float = 1e-3       # s, communication step
     omega_cmd: float = 0.5        # rad/s, wheel-rate command after drive_start
     drive_start: float = 2.0      # s
@@ -57,10 +57,10 @@ def run_rig(fmu_path: Path, run: RigRun = RigRun(),
 
 
 def slip_ratio(frame: pd.DataFrame, r_wheel: float = 0.125) -> np.ndarray:
-    """Longitudinal slip s = v_sl / (omega*r) (3.38 form), 0 where the wheel stands."""
+    """Longitudinal slip s = v_sl / (omega*r), 0 where the rim speed is below 1 mm/s."""
     rim = frame["omega"].to_numpy() * r_wheel
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(np.abs(rim) > 1e-6, frame["v_sl"].to_numpy() / rim, 0.0)
+        return np.where(np.abs(rim) > 1e-3, frame["v_sl"].to_numpy() / rim, 0.0)
 
 
 def plot_rig(frame: pd.DataFrame, path: Path) -> Path:
@@ -74,7 +74,7 @@ def plot_rig(frame: pd.DataFrame, path: Path) -> Path:
     axes[0].plot(t, 100 * slip_ratio(frame), color="C3")
     axes[0].set_ylabel("slip (%)")
     axes[0].set_ylim(-10, 110)
-    axes[1].plot(t, 1e3 * frame["d"], color="C0")
+    axes[1].plot(t, 1e3 * frame["sinkage"], color="C0")
     axes[1].set_ylabel("sinkage d (mm)")
     axes[2].plot(t, frame["F_N"], label="normal $F_N$")
     axes[2].plot(t, frame["F_x"], label="longitudinal $F_x$")

@@ -112,6 +112,13 @@ def _compile_with_unfolded_bindings(unit: CompilationUnit, model: str) -> Genera
     return generated
 
 
+def _declared_outputs(dae: dict) -> frozenset[str]:
+    """Names of the variables the source declares ``output`` (states included)."""
+    return frozenset(name for group in ("x", "y", "w", "z", "m")
+                     for name, var in dae.get(group, {}).items()
+                     if var.get("causality") == "output")
+
+
 def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str) -> None:
     import xml.etree.ElementTree as ET
     identifier = ET.fromstring(generated.model_description).find("CoSimulation").get(
@@ -123,7 +130,8 @@ def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str) -> None
         description = model_description.repair(
             generated.model_description, guid=key,
             calculated_parameters=dependents.parameters,
-            calculated_starts=dependents.states, substep_vr=substep_vr)
+            calculated_starts=dependents.states,
+            declared_outputs=_declared_outputs(generated.dae), substep_vr=substep_vr)
     except ValueError as err:
         raise BuildError(f"{generated.name}: {err}") from None
     sources = staging / "sources"

@@ -10,6 +10,7 @@ What is changed, and why (each item fails fmpy's validator or misstates the FMU)
 * array start values written as ``"[1.0, 2.0]"`` on every element become the
   element's own value;
 * variables with ``initial="calculated"`` lose their start value;
+* states declared ``output`` get back the output causality that rumoca drops;
 * parameters computed from other parameters become ``calculatedParameter``,
   and variables whose start is computed from parameters become
   ``initial="calculated"`` (the runtime evaluates both at initialization);
@@ -32,8 +33,13 @@ SUBSTEP_DEFAULT = 2.5e-4
 
 
 def repair(xml_text: str, *, guid: str, calculated_parameters: frozenset[str],
-           calculated_starts: frozenset[str], substep_vr: int) -> str:
-    """The repaired modelDescription.xml text."""
+           calculated_starts: frozenset[str], declared_outputs: frozenset[str],
+           substep_vr: int) -> str:
+    """The repaired modelDescription.xml text.
+
+    ``declared_outputs`` are the variables declared ``output`` in the Modelica
+    source (array names without subscripts).
+    """
     root = ET.fromstring(xml_text)
     root.set("guid", guid)
     root.set("generationTool", "rumoca 0.9.13 + rover-cosim fmus post-processing")
@@ -42,6 +48,8 @@ def repair(xml_text: str, *, guid: str, calculated_parameters: frozenset[str],
     scalars = list(variables)
     for var in scalars:
         _fix_variable(var, calculated_parameters, calculated_starts)
+        if _ELEMENT_INDEX.sub("", var.get("name")) in declared_outputs:
+            var.set("causality", "output")
     _link_derivatives(scalars)
     variables.append(_substep_variable(substep_vr))
     _declare_units(root, list(variables))
@@ -140,6 +148,9 @@ def _rebuild_model_structure(root: ET.Element, scalars: list[ET.Element]) -> Non
                 or causality == "calculatedParameter" \
                 or (is_derivative or _is_state(var, scalars)) and init in ("approx", "calculated"):
             ET.SubElement(initial, "Unknown", {"index": str(i)})
+    for section in (outputs, derivatives, initial):
+        if len(section) == 0:  # the schema does not allow empty sections
+            structure.remove(section)
     root.insert(position, structure)
 
 

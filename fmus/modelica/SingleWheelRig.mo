@@ -57,6 +57,8 @@ model SingleWheelRig
   Real v_t(unit="m/s") "Contact point velocity along the ground tangent";
   Real omega_error(unit="rad/s") "Wheel rate error omega_cmd - omega";
   Real T_selected(unit="N.m") "Drive torque before the actuator limit";
+  Real normal_force(unit="N")
+    "Normal contact force (3.69) as the dynamics read it; F_N is its output copy (rumoca 0.9.13 freezes the if-branch of a function whose call defines an output that the derivatives read)";
 
 equation
   // Terrain under the contact point (x, z - r_wheel)
@@ -67,16 +69,17 @@ equation
   // Contact
   sinkage = cos(beta)*(z_ground - (z - r_wheel)); // (3.67)
   sinkage_rate = cos(beta)*(ground_slope*vx - vz); // (3.68)
-  F_N = WheelGroundContact.normalForce(sinkage, sinkage_rate, k_s, k_d); // (3.69)
+  normal_force = WheelGroundContact.normalForce(sinkage, sinkage_rate, k_s, k_d); // (3.69)
+  F_N = normal_force;
   v_t = vx*cos(beta) + vz*sin(beta);
   v_sl = omega*r_wheel - v_t; // (3.84)
-  F_x = WheelGroundContact.longitudinalForce(F_N, v_sl, phi_SS, k_vx); // (3.85)
+  F_x = WheelGroundContact.longitudinalForce(normal_force, v_sl, phi_SS, k_vx); // (3.85)
 
   // Carriage: tangent (cos beta, sin beta), normal (-sin beta, cos beta)
   der(x) = vx;
   der(z) = vz;
-  m_load*der(vx) = F_x*cos(beta) - F_N*sin(beta) - F_resist;
-  m_load*der(vz) = F_x*sin(beta) + F_N*cos(beta) - m_load*g;
+  m_load*der(vx) = F_x*cos(beta) - normal_force*sin(beta) - F_resist;
+  m_load*der(vz) = F_x*sin(beta) + normal_force*cos(beta) - m_load*g;
 
   // Wheel
   I_drive*der(omega) = T_drive - r_wheel*F_x; // (3.27)
