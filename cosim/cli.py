@@ -51,7 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     build.set_defaults(run=_build_fmu)
     rig = sub.add_parser("rig", help="run the single-wheel rig and plot it")
     rig.add_argument("--out", default="results/single-wheel-rig", help="output directory")
-    rig.add_argument("--stop-time", type=float, default=30.0, help="duration in s")
+    rig.add_argument("--stop-time", type=float, default=40.0, help="duration in s")
     rig.set_defaults(run=_rig)
     return parser
 

@@ -144,9 +144,9 @@ def _rebuild_model_structure(root: ET.Element, scalars: list[ET.Element]) -> Non
             ET.SubElement(outputs, "Unknown", {"index": str(i)})
         if is_derivative:
             ET.SubElement(derivatives, "Unknown", {"index": str(i)})
-        if (causality == "output" and init in ("approx", "calculated", None)) \
-                or causality == "calculatedParameter" \
-                or (is_derivative or _is_state(var, scalars)) and init in ("approx", "calculated"):
+        calculated = init in ("approx", "calculated", None)  # None: default "calculated"
+        if (causality == "output" and calculated) or causality == "calculatedParameter" \
+                or (is_derivative or _is_state(var, scalars)) and calculated:
             ET.SubElement(initial, "Unknown", {"index": str(i)})
     for section in (outputs, derivatives, initial):
         if len(section) == 0:  # the schema does not allow empty sections

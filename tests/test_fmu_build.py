@@ -1,0 +1,161 @@
+"""The FMU build: clear errors, staleness by build key, and the modelDescription repair."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from fmus import model_description, toolchain
+from fmus.build import build_fmu, fmu_guid
+from fmus.build_error import BuildError
+
+DECAY = """model Decay "x' = -x/tau"
+  parameter Real tau(unit="s") = 2 "Time constant";
+  Real x(unit="1", start=1, fixed=true) "Decaying state";
+equation
+  der(x) = -x/tau;
+end Decay;
+"""
+
+
+def write_sources(directory: Path, files: dict[str, str]) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (directory / name).write_text(text)
+    return directory
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args],
+                          capture_output=True, text=True, cwd=Path(__file__).parents[1])
+
+
+def test_syntax_error_names_file_and_line_without_traceback(tmp_path):
+    broken = DECAY.replace("der(x) = -x/tau;", "der(x) = -x/ ;")
+    sources = write_sources(tmp_path / "src", {"A_Other.mo": "package P\nend P;\n",
+                                                "Decay.mo": broken})
+    result = run_cli("build-fmu", "Decay", "--sources", str(sources), "--out", str(tmp_path))
+    assert result.returncode == 2
+    assert f"{sources / 'Decay.mo'}:5:" in result.stderr  # file:line of the bad equation
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "Decay.fmu").exists()
+
+
+def test_unknown_variable_names_the_file(tmp_path):
+    sources = write_sources(tmp_path, {"Decay.mo": DECAY.replace("der(x) = -x/tau;", "der(x) = -x/tau_typo;")})
+    with pytest.raises(BuildError, match=r"Decay\.mo:5: .*tau_typo"):
+        build_fmu("Decay", source_dir=sources, out_dir=tmp_path / "out")
+
+
+def test_unknown_model_is_reported(tmp_path):
+    sources = write_sources(tmp_path, {"Decay.mo": DECAY})
+    result = run_cli("build-fmu", "Nope", "--sources", str(sources), "--out", str(tmp_path))
+    assert result.returncode == 2 and "model 'Nope' not found" in result.stderr
+
+
+def test_wrong_rumoca_version_is_refused(monkeypatch, tmp_path):
+    monkeypatch.setattr(toolchain.metadata, "version", lambda name: "0.10.0")
+    with pytest.raises(BuildError, match=r"rumoca 0\.10\.0 is installed.*pinned to 0\.9\.13"):
+        build_fmu("Decay", source_dir=write_sources(tmp_path, {"Decay.mo": DECAY}),
+                  out_dir=tmp_path / "out")
+
+
+def test_missing_gcc_is_reported(monkeypatch, tmp_path):
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    with pytest.raises(BuildError, match="gcc was not found on PATH"):
+        build_fmu("Decay", source_dir=write_sources(tmp_path, {"Decay.mo": DECAY}),
+                  out_dir=tmp_path / "out")
+
+
+def test_rebuild_only_when_the_sources_change(tmp_path):
+    sources = write_sources(tmp_path / "src", {"Decay.mo": DECAY})
+    fmu = build_fmu("Decay", source_dir=sources, out_dir=tmp_path)
+    first_guid, first_mtime = fmu_guid(fmu), fmu.stat().st_mtime_ns
+    assert build_fmu("Decay", source_dir=sources, out_dir=tmp_path) == fmu
+    assert fmu.stat().st_mtime_ns == first_mtime  # not rewritten
+    write_sources(sources, {"Decay.mo": DECAY.replace("= 2 ", "= 3 ")})
+    build_fmu("Decay", source_dir=sources, out_dir=tmp_path)
+    assert fmu_guid(fmu) not in (None, first_guid)
+    with zipfile.ZipFile(fmu) as archive:
+        assert fmu_guid(fmu) in archive.read("resources/build-info.json").decode()
+
+
+def test_project_fmus_carry_sources_and_build_info(single_wheel_rig_fmu):
+    with zipfile.ZipFile(single_wheel_rig_fmu) as archive:
+        names = set(archive.namelist())
+    assert {"modelDescription.xml", "binaries/linux64/SingleWheelRig.so",
+            "sources/cosim_runtime.c", "resources/build-info.json"} <= names
+
+
+# --- model_description.repair on a hand-written rumoca-style description -------------
+
+RUMOCA_XML = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="M" guid="old" numberOfEventIndicators="1">
+  <ModelExchange modelIdentifier="M"/>
+  <CoSimulation modelIdentifier="M"/>
+  <LogCategories><Category name="logAll"/></LogCategories>
+  <ModelVariables>
+    <ScalarVariable name="q[1]" valueReference="0" causality="local" variability="continuous" initial="exact">
+      <Real start="[0.5, 0.7]" unit="m"/></ScalarVariable>
+    <ScalarVariable name="q[2]" valueReference="1" causality="local" variability="continuous" initial="exact">
+      <Real start="[0.5, 0.7]" unit="m"/></ScalarVariable>
+    <ScalarVariable name="der(q[1])" valueReference="2" causality="local" variability="continuous">
+      <Real/></ScalarVariable>
+    <ScalarVariable name="der(q[2])" valueReference="3" causality="local" variability="continuous">
+      <Real/></ScalarVariable>
+    <ScalarVariable name="k" valueReference="4" causality="parameter" variability="fixed" initial="exact" description="stiffness">
+      <Real start="2.0" unit="N/m"/></ScalarVariable>
+    <ScalarVariable name="k2" valueReference="5" causality="parameter" variability="fixed" initial="exact">
+      <Real start="4.0" unit="N/m"/></ScalarVariable>
+    <ScalarVariable name="__pre__.r[1]" valueReference="6" causality="parameter" variability="fixed" initial="exact">
+      <Real start="0.0"/></ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs/></ModelStructure>
+</fmiModelDescription>
+"""
+
+
+@pytest.fixture
+def repaired() -> ET.Element:
+    text = model_description.repair(
+        RUMOCA_XML, guid="key123", calculated_parameters=frozenset({"k2"}),
+        calculated_starts=frozenset({"q[2]"}), declared_outputs=frozenset({"q"}), substep_vr=7)
+    return ET.fromstring(text)
+
+
+def variable(root: ET.Element, name: str) -> ET.Element:
+    return next(v for v in root.iter("ScalarVariable") if v.get("name") == name)
+
+
+def test_repair_sets_guid_and_cosimulation_only(repaired):
+    assert repaired.get("guid") == "key123"
+    assert repaired.find("ModelExchange") is None and repaired.find("CoSimulation") is not None
+
+
+def test_repair_fixes_starts_derivatives_and_causality(repaired):
+    q1, q2 = variable(repaired, "q[1]"), variable(repaired, "q[2]")
+    assert q1[0].get("start") == "0.5" and q1.get("causality") == "output"
+    assert q2.get("initial") == "calculated" and "start" not in q2[0].attrib
+    assert variable(repaired, "der(q[2])")[0].get("derivative") == "2"
+    k2 = variable(repaired, "k2")
+    assert k2.get("causality") == "calculatedParameter" and "start" not in k2[0].attrib
+    assert variable(repaired, "__pre__.r[1]").get("causality") == "local"
+    k = variable(repaired, "k")
+    assert k.get("description") == "stiffness" and k[0].get("unit") == "N/m"  # kept
+
+
+def test_repair_adds_substep_units_and_structure(repaired):
+    substep = variable(repaired, "cosim.substep")
+    assert substep.get("valueReference") == "7" and substep[0].get("start") == "0.00025"
+    units = {u.get("name") for u in repaired.find("UnitDefinitions")}
+    assert units == {"m", "N/m", "s"}
+    structure = repaired.find("ModelStructure")
+    assert [u.get("index") for u in structure.find("Outputs")] == ["1", "2"]
+    assert [u.get("index") for u in structure.find("Derivatives")] == ["3", "4"]
+    assert {u.get("index") for u in structure.find("InitialUnknowns")} == {"2", "3", "4", "6"}
