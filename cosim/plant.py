@@ -21,6 +21,10 @@ class PlantError(RuntimeError):
     """The plant FMU refused a call or produced a non-finite output."""
 
 
+class PlantParameterError(ValueError):
+    """A parameter given for the plant does not exist in the FMU (message names it)."""
+
+
 class FmuPlant:
     """An FMI 2.0 Co-Simulation plant stepped on a fixed tick grid.
 
@@ -46,23 +50,25 @@ class FmuPlant:
         self.output_names = tuple(n for n, v in variables.items() if v.causality == "output")
         self._input_vrs = [self._vr[n] for n in self.input_names]
         self._output_vrs = [self._vr[n] for n in self.output_names]
+        parameters = dict(parameters or {})
+        self._check_parameters(parameters)
         self._unzipped = extract(str(fmu_path))
         self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=description.coSimulation.modelIdentifier,
                               instanceName=instance_name)
         self._fmu.instantiate()
         self._fmu.setupExperiment(startTime=0.0)
-        self._apply_parameters(dict(parameters or {}))
-        self._fmu.enterInitializationMode()
-        self._fmu.exitInitializationMode()
-
-    def _apply_parameters(self, parameters: dict[str, float]) -> None:
-        unknown = sorted(set(parameters) - set(self.parameter_names))
-        if unknown:
-            raise KeyError(f"{self.fmu_path.name} has no parameter(s) {', '.join(unknown)}")
         if parameters:
             self._fmu.setReal([self._vr[n] for n in parameters],
                               [float(v) for v in parameters.values()])
+        self._fmu.enterInitializationMode()
+        self._fmu.exitInitializationMode()
+
+    def _check_parameters(self, parameters: dict[str, float]) -> None:
+        unknown = sorted(set(parameters) - set(self.parameter_names))
+        if unknown:
+            raise PlantParameterError(f"{self.fmu_path.name} has no parameter(s) "
+                                      f"{', '.join(unknown)} (plant.parameters)")
 
     def get(self, names: Sequence[str]) -> np.ndarray:
         """Current values of any variables (parameters, states, outputs)."""

@@ -1,0 +1,78 @@
+"""The controller side of a lockstep session, independent of the transport.
+
+``ControllerSession.handle(request) -> reply`` answers one message: first the
+handshake (creates and resets the controller, checks its ports against the
+offered signals), then one command frame per sensor frame, until the
+end-of-run message. ``serve`` runs a session over a bus channel in the
+controller's own process; the ``inproc`` transport calls ``handle`` directly.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from controller import registry
+from controller.base import ControllerConfigError
+from controller.signals import selector
+
+from . import handshake
+from .frames import END_OF_RUN, CommandFrame, SensorFrame
+
+
+class ControllerSession:
+    def __init__(self):
+        self.controller = None
+        self.finished = False
+
+    def handle(self, payload: bytes) -> bytes:
+        if self.controller is None:
+            return self._open(payload)
+        if payload == END_OF_RUN:
+            self.finished = True
+            return END_OF_RUN
+        tick, values = self._sensor.decode(payload)
+        start = time.perf_counter_ns()
+        commands = self.controller.step(tick, values[self._select])
+        out = np.concatenate([commands, self.controller.diagnostic_values()])
+        compute_ns = time.perf_counter_ns() - start
+        return self._command.encode(tick, compute_ns, out)
+
+    def _open(self, payload: bytes) -> bytes:
+        try:
+            request = handshake.parse_request(payload)
+            controller = registry.create(request["controller"])
+            controller.reset(request["params"], float(request["dt"]))
+            ports = handshake.ControllerPorts(controller.inputs, controller.outputs,
+                                              controller.diagnostics)
+            handshake.check_ports(ports, request["sensors"], request["plant_inputs"])
+        except (KeyError, ControllerConfigError, handshake.HandshakeError) as err:
+            self.finished = True
+            return handshake.error_reply(err.args[0] if isinstance(err, KeyError) else str(err))
+        self.controller = controller
+        self._select = selector(request["sensors"], controller.inputs)
+        self._sensor = SensorFrame(len(request["sensors"]))
+        self._command = CommandFrame(len(ports.outputs) + len(ports.diagnostics))
+        return handshake.reply(ports)
+
+
+def serve(channel, poll_s: float = 1.0, idle_timeout_s: float = 60.0) -> int:
+    """Answer one session on ``channel``; exit code 0 after end-of-run.
+
+    Gives up (exit 1) when the orchestrator that started this process is gone
+    or has been silent for ``idle_timeout_s``.
+    """
+    from .transport import TransportTimeout
+    session, parent, silent_since = ControllerSession(), os.getppid(), time.monotonic()
+    while not session.finished:
+        try:
+            request = channel.recv(poll_s)
+        except TransportTimeout:
+            if os.getppid() != parent or time.monotonic() - silent_since > idle_timeout_s:
+                return 1
+            continue
+        silent_since = time.monotonic()
+        channel.send(session.handle(request))
+    return 0 if session.controller is not None else 2

@@ -1,0 +1,156 @@
+"""Scenario files (TOML), validated before anything is loaded.
+
+A scenario names the plant model and its parameters, the controller and its
+parameters, the reference trajectory, the duration, the seed and the output
+options. ``load_scenario`` reads a file, applies ``--set key=value``
+overrides (dotted paths, values in TOML syntax) and validates the result;
+every problem becomes one line ``file: field: value: what is wrong`` in a
+``ScenarioError``.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from controller import registry
+
+
+
+class ScenarioError(ValueError):
+    """A scenario file or override is invalid; the message names file, field and value."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PlantConfig(_Strict):
+    model: str = Field(description="plant model name, built from fmus/modelica")
+    parameters: dict[str, float] = Field(default_factory=dict,
+                                         description="FMU parameters set before initialization (SI)")
+
+    @field_validator("model")
+    @classmethod
+    def _known_model(cls, value: str) -> str:
+        from fmus.build import MODELS
+        if value not in MODELS:
+            raise ValueError(f"unknown plant model (known: {', '.join(MODELS)})")
+        return value
+
+
+class ControllerConfig(_Strict):
+    name: str = Field(description="registered controller name")
+    params: dict[str, Any] = Field(default_factory=dict, description="controller parameters")
+
+    @field_validator("name")
+    @classmethod
+    def _known_controller(cls, value: str) -> str:
+        if value not in registry.available():
+            raise ValueError(f"unknown controller (known: {', '.join(registry.available())})")
+        return value
+
+
+class StepConfig(_Strict):
+    t: float = Field(ge=0, description="s, time from which the values hold")
+    v_x: float = Field(0.0, description="m/s")
+    v_y: float = Field(0.0, description="m/s")
+    w_z: float = Field(0.0, description="rad/s")
+
+
+class TrajectoryConfig(_Strict):
+    tau: float = Field(2.0, gt=0, description="s, time constant of each of the four lags")
+    steps: list[StepConfig] = Field(default_factory=list)
+
+    @field_validator("steps")
+    @classmethod
+    def _increasing(cls, steps: list[StepConfig]) -> list[StepConfig]:
+        if any(b.t <= a.t for a, b in zip(steps, steps[1:])):
+            raise ValueError("step times must increase")
+        return steps
+
+
+class BusConfig(_Strict):
+    transport: Literal["zmq", "zmq-ipc", "udp", "shm", "inproc"] = "zmq"
+    timeout: float = Field(2.0, gt=0, description="s, abort when the controller is silent this long")
+
+
+class OutputConfig(_Strict):
+    dir: str | None = Field(None, description="output folder (default results/<name>-<controller>-<time>)")
+    csv: bool = False
+    row_group_ticks: int = Field(1000, gt=0, description="ticks per Parquet row group")
+
+
+class Scenario(_Strict):
+    name: str
+    description: str = ""
+    duration: float = Field(gt=0, description="s")
+    step_size: float = Field(1e-3, gt=0, description="s, communication step (1 kHz default)")
+    seed: int = Field(0, ge=0)
+    plant: PlantConfig
+    controller: ControllerConfig
+    trajectory: TrajectoryConfig = TrajectoryConfig()
+    bus: BusConfig = BusConfig()
+    output: OutputConfig = OutputConfig()
+
+    @model_validator(mode="after")
+    def _on_the_tick_grid(self) -> "Scenario":
+        for label, value in [("duration", self.duration)] + [
+                (f"trajectory.steps.{i}.t", s.t) for i, s in enumerate(self.trajectory.steps)]:
+            ticks = value / self.step_size
+            if abs(ticks - round(ticks)) > 1e-9 * max(1.0, ticks):
+                raise ValueError(f"{label} = {value} is not a multiple of step_size = {self.step_size}")
+        return self
+
+    @property
+    def n_ticks(self) -> int:
+        return round(self.duration / self.step_size)
+
+
+def load_scenario(path: Path, overrides: list[str] = ()) -> Scenario:
+    """The validated scenario of ``path`` with ``key=value`` overrides applied."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    for override in overrides:
+        _apply_override(path, raw, override)
+    try:
+        return Scenario.model_validate(raw)
+    except ValidationError as err:
+        raise ScenarioError("\n".join(_error_line(path, e) for e in err.errors())) from None
+
+
+def _error_line(path: Path, error: dict) -> str:
+    field = ".".join(str(part) for part in error["loc"]) or "(top level)"
+    message = error["msg"].removeprefix("Value error, ")
+    if error["type"] == "missing":
+        return f"{path}: {field}: missing required field"
+    return f"{path}: {field}: {error['input']!r}: {message}"
+
+
+def _apply_override(path: Path, raw: dict, override: str) -> None:
+    key, sep, text = override.partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"--set {override!r}: expected key=value")
+    parts = key.strip().split(".")
+    table = raw
+    for part in parts[:-1]:
+        table = table.setdefault(part, {})
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{path}: --set {key}: {part!r} is not a table")
+    table[parts[-1]] = _toml_value(text.strip())
+
+
+def _toml_value(text: str) -> Any:
+    """``text`` as a TOML value (number, bool, string, array, inline table), else the string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text

@@ -1,0 +1,57 @@
+"""Wall-time accounting of a lockstep run.
+
+Per tick three durations are kept (nanoseconds): the plant step (set inputs,
+doStep, read outputs), the bus round trip less the controller's own compute
+time, and the controller compute time as the controller measured it. The
+summary gives p50 / p99 / max in microseconds for each, the total real-time
+factor (simulated time over wall time) and a rolling one per simulated second.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+PARTS = ("plant", "bus", "controller")
+
+
+class TickTimer:
+    def __init__(self, n_ticks: int, dt: float):
+        self.dt = dt
+        self._ns = np.zeros((n_ticks, len(PARTS)), dtype=np.int64)
+        self._tick_end_ns = np.zeros(n_ticks, dtype=np.int64)
+        self._start_ns = time.perf_counter_ns()
+        self.count = 0
+
+    def record(self, plant_ns: int, round_trip_ns: int, controller_ns: int) -> None:
+        """One tick's durations; the bus share is the round trip less the compute time."""
+        self._ns[self.count] = (plant_ns, max(round_trip_ns - controller_ns, 0), controller_ns)
+        self._tick_end_ns[self.count] = time.perf_counter_ns()
+        self.count += 1
+
+    def rtf_total(self) -> float:
+        wall = (time.perf_counter_ns() - self._start_ns) * 1e-9
+        return self.count * self.dt / wall if wall > 0 else float("inf")
+
+    def summary(self) -> dict:
+        done = self._ns[:self.count]
+        out = {}
+        for i, part in enumerate(PARTS):
+            us = done[:, i] / 1e3
+            out[part] = ({"p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
+                          "max_us": float(us.max())} if self.count else {})
+        out["rtf_total"] = self.rtf_total()
+        out["rtf_rolling"] = self._rolling()
+        return out
+
+    def _rolling(self) -> list[list[float]]:
+        """``[t_end (s), rtf]`` per simulated second."""
+        window = max(1, round(1.0 / self.dt))
+        ends = self._tick_end_ns[:self.count]
+        starts = np.concatenate([[self._start_ns], ends])
+        rolling = []
+        for k in range(window, self.count + 1, window):
+            wall = (ends[k - 1] - starts[k - window]) * 1e-9
+            rolling.append([k * self.dt, window * self.dt / wall if wall > 0 else float("inf")])
+        return rolling
