@@ -67,7 +67,7 @@ def build_fmu(model: str, source_dir: Path = MODELICA_DIR, out_dir: Path = BUILD
         return fmu_path
     generated = _compile_with_unfolded_bindings(unit, model)
     with tempfile.TemporaryDirectory(prefix=f"fmu-{model}-") as staging:
-        _stage(Path(staging), generated, key, gcc)
+        _stage(Path(staging), generated, key, gcc, unit.location_of_class(model))
         _zip(Path(staging), fmu_path)
     _validate(fmu_path)
     return fmu_path
@@ -119,7 +119,7 @@ def _declared_outputs(dae: dict) -> frozenset[str]:
                      if var.get("causality") == "output")
 
 
-def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str) -> None:
+def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str, where: str) -> None:
     import xml.etree.ElementTree as ET
     identifier = ET.fromstring(generated.model_description).find("CoSimulation").get(
         "modelIdentifier")
@@ -144,7 +144,7 @@ def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str) -> None
     _write_build_info(staging, generated.name, key)
     binaries = staging / "binaries" / "linux64"
     binaries.mkdir(parents=True)
-    _gcc(gcc, sources / f"{identifier}_fmu.c", binaries / f"{identifier}.so")
+    _gcc(gcc, sources / f"{identifier}_fmu.c", binaries / f"{identifier}.so", where)
 
 
 def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str) -> str:
@@ -157,13 +157,15 @@ def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str)
             f'{dependents_c}\n#include "cosim_runtime.c"\n')
 
 
-def _gcc(gcc: str, source: Path, target: Path) -> None:
+def _gcc(gcc: str, source: Path, target: Path, where: str) -> None:
     command = [gcc, "-shared", "-fPIC", "-O2", "-std=gnu11", "-w", "-o", str(target),
                str(source), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         detail = "\n".join(result.stderr.strip().splitlines()[:20])
-        raise BuildError(f"{source.name}: gcc failed on the generated C code:\n{detail}")
+        raise BuildError(f"{where}: rumoca's C code for this model does not compile (often an "
+                         f"identifier that clashes with C, such as 'c', or a function that "
+                         f"returns an array); gcc on {source.name} said:\n{detail}")
 
 
 def _write_build_info(staging: Path, model: str, key: str) -> None:

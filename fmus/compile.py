@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
-
-import rumoca
 
 from .build_error import BuildError
 from .sources import UNIT_NAME, CompilationUnit
 
+_PACKAGE_PARENT = Path(__file__).resolve().parents[1]
 _POSITION = re.compile(re.escape(UNIT_NAME) + r":(\d+):(\d+)")
 _QUOTED_NAME = re.compile(r"'([A-Za-z_][A-Za-z_0-9.]*)'")
 
@@ -26,25 +29,28 @@ class GeneratedModel:
 
 
 def compile_model(unit: CompilationUnit, model: str) -> GeneratedModel:
-    """Compile ``model`` from ``unit``; BuildError with file:line on failure."""
-    _raise_on_syntax_errors(unit, model)
-    try:
-        compiled = rumoca.Session(roots=[]).loads(unit.text, model=model, filename=UNIT_NAME)
-        files = {f.path: f.content for f in compiled.codegen("fmi2").files}
-        dae = compiled.to_dict()
-    except rumoca.RumocaError as err:
-        raise BuildError(_located_message(unit, model, str(err))) from None
+    """Compile ``model`` from ``unit``; BuildError naming file and line on failure.
+
+    rumoca runs in a child process (``rumoca_worker``), so that a compiler
+    crash is reported like any other compile error.
+    """
+    request = json.dumps({"model": model, "text": unit.text, "filename": UNIT_NAME})
+    run = subprocess.run([sys.executable, "-m", "fmus.rumoca_worker"], input=request,
+                         capture_output=True, text=True, cwd=_PACKAGE_PARENT)
+    if run.returncode != 0:
+        raise BuildError(f"{unit.location_of_class(model)}: rumoca crashed compiling model "
+                         f"'{model}' (exit code {run.returncode}); simplify the construct last "
+                         f"changed. {run.stderr.strip()[-500:]}".strip())
+    reply = json.loads(run.stdout)
+    if "syntax" in reply:
+        raise BuildError("\n".join(_diagnostic_line(unit, m) for m in reply["syntax"]))
+    if "error" in reply:
+        raise BuildError(_located_message(unit, model, reply["error"]))
+    files = reply["files"]
     c_name = f"sources/{model.replace('.', '_')}.c"
     if c_name not in files:
         c_name = next(p for p in files if p.endswith(".c"))
-    return GeneratedModel(model, files[c_name], files["modelDescription.xml"], dae)
-
-
-def _raise_on_syntax_errors(unit: CompilationUnit, model: str) -> None:
-    errors = [d for d in rumoca.validate_source(unit.text, model=model, filename=UNIT_NAME)
-              if d.level == "error"]
-    if errors:
-        raise BuildError("\n".join(_diagnostic_line(unit, d.message) for d in errors))
+    return GeneratedModel(model, files[c_name], files["modelDescription.xml"], reply["dae"])
 
 
 def _diagnostic_line(unit: CompilationUnit, message: str) -> str:
@@ -73,4 +79,4 @@ def _located_message(unit: CompilationUnit, model: str, message: str) -> str:
         found = re.search(rf"(?<![\w.]){re.escape(leaf)}(?!\w)", unit.text)
         if found:
             return f"{unit.location_of_offset(found.start())}: {first}"
-    return f"{unit.files[0].path}: {first}"
+    return f"{unit.location_of_class(model)}: {first}"

@@ -27,7 +27,7 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 
-_ELEMENT_INDEX = re.compile(r"\[(\d+)\]$")
+_SUBSCRIPTS = re.compile(r"\[(\d+(?:,\s*\d+)*)\]$")
 SUBSTEP_NAME = "cosim.substep"
 SUBSTEP_DEFAULT = 2.5e-4
 
@@ -48,7 +48,7 @@ def repair(xml_text: str, *, guid: str, calculated_parameters: frozenset[str],
     scalars = list(variables)
     for var in scalars:
         _fix_variable(var, calculated_parameters, calculated_starts)
-        if _ELEMENT_INDEX.sub("", var.get("name")) in declared_outputs:
+        if _SUBSCRIPTS.sub("", var.get("name")) in declared_outputs:
             var.set("causality", "output")
     _link_derivatives(scalars)
     variables.append(_substep_variable(substep_vr))
@@ -88,6 +88,8 @@ def _fix_variable(var: ET.Element, calculated_parameters: frozenset[str],
     start = real.get("start")
     if start is not None and start.startswith("["):
         real.set("start", _element_start(name, start))
+    elif start is not None:
+        real.set("start", _plain_numbers(start))
     if var.get("causality") == "input" and "start" not in real.attrib:
         real.set("start", "0.0")
     if var.get("initial") == "calculated" or var.get("causality") == "independent":
@@ -97,10 +99,44 @@ def _fix_variable(var: ET.Element, calculated_parameters: frozenset[str],
 
 
 def _element_start(name: str, start: str) -> str:
-    values = [v.strip() for v in start.strip("[]").split(",")]
-    index = _ELEMENT_INDEX.search(name)
-    value = values[int(index.group(1)) - 1] if index and len(values) > 1 else values[0]
-    return {"true": "1.0", "false": "0.0"}.get(value, value)
+    """The start of element ``name`` (``x[2]``, ``A[1,3]``) from rumoca's whole-array text.
+
+    rumoca writes e.g. ``[[1, (-2)], [3, 4]]`` on every element: nested lists
+    row-major, negative numbers in parentheses, expressions where the start is
+    computed. A one-element list is an ``each``-style start shared by all.
+    """
+    element = start
+    subscripts = _SUBSCRIPTS.search(name)
+    for index in (int(i) for i in subscripts.group(1).split(",")) if subscripts else ():
+        if element.startswith("["):
+            items = _list_items(element)
+            element = items[index - 1] if len(items) > 1 else items[0]
+    while element.startswith("["):
+        element = _list_items(element)[0]
+    return _plain_numbers(element)
+
+
+def _list_items(text: str) -> list[str]:
+    """Top-level items of ``[a, [b, c], (d * e)]``."""
+    items, depth, current = [], 0, []
+    for ch in text.strip()[1:-1]:
+        depth += (ch in "[(") - (ch in "])")
+        if ch == "," and depth == 0:
+            items.append("".join(current).strip())
+            current = []
+        else:
+            current.append(ch)
+    items.append("".join(current).strip())
+    return items
+
+
+_PARENTHESIZED_NUMBER = re.compile(r"\((-?[0-9.]+(?:[eE][-+]?[0-9]+)?)\)")
+
+
+def _plain_numbers(text: str) -> str:
+    """``(-0.5)`` as ``-0.5`` and booleans as numbers; expressions stay as they are."""
+    text = _PARENTHESIZED_NUMBER.sub(r"\1", text.strip())
+    return {"true": "1.0", "false": "0.0"}.get(text, text)
 
 
 def _is_number(text: str) -> bool:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import re
 from pathlib import Path
 
 from .build_error import BuildError
@@ -87,6 +88,12 @@ class CompilationUnit:
                 source = candidate
         where = f"{source.path}:{unit_line - source.first_line + 1}"
         return f"{where}:{column}" if column is not None else where
+
+    def location_of_class(self, name: str) -> str:
+        """``path:line`` where class ``name`` (its last dotted part) is declared, else the first file."""
+        leaf = re.escape(name.split(".")[-1])
+        found = re.search(rf"\b(?:model|block|class|package|record|function)\s+{leaf}\b", self.text)
+        return self.location_of_offset(found.start()) if found else str(self.files[0].path)
 
     def digest(self) -> str:
         """SHA-256 over the file names and contents (the build's staleness key)."""
