@@ -58,14 +58,16 @@ class ControllerSession:
         return handshake.reply(ports)
 
 
-def serve(channel, poll_s: float = 1.0, idle_timeout_s: float = 60.0) -> int:
+def serve(channel, session: ControllerSession | None = None, poll_s: float = 1.0,
+          idle_timeout_s: float = 60.0) -> int:
     """Answer one session on ``channel``; exit code 0 after end-of-run.
 
     Gives up (exit 1) when the orchestrator that started this process is gone
     or has been silent for ``idle_timeout_s``.
     """
     from .transport import TransportTimeout
-    session, parent, silent_since = ControllerSession(), os.getppid(), time.monotonic()
+    session = session or ControllerSession()
+    parent, silent_since = os.getppid(), time.monotonic()
     while not session.finished:
         try:
             request = channel.recv(poll_s)

@@ -14,7 +14,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
 
 class PlantError(RuntimeError):
@@ -48,8 +48,8 @@ class FmuPlant:
         self.parameter_names = tuple(n for n, v in variables.items() if v.causality == "parameter")
         self.input_names = tuple(n for n, v in variables.items() if v.causality == "input")
         self.output_names = tuple(n for n, v in variables.items() if v.causality == "output")
-        self._input_vrs = [self._vr[n] for n in self.input_names]
-        self._output_vrs = [self._vr[n] for n in self.output_names]
+        self._inputs = _RealPort([self._vr[n] for n in self.input_names])
+        self._outputs = _RealPort([self._vr[n] for n in self.output_names])
         parameters = dict(parameters or {})
         self._check_parameters(parameters)
         self._unzipped = extract(str(fmu_path))
@@ -63,6 +63,10 @@ class FmuPlant:
                               [float(v) for v in parameters.values()])
         self._fmu.enterInitializationMode()
         self._fmu.exitInitializationMode()
+        # The per-tick calls go to the binary directly: fmpy's wrappers convert
+        # to and from Python lists on every call (about 3x the cost here).
+        dll, self._component = self._fmu.dll, self._fmu.component
+        self._get_real, self._set_real, self._do_step = dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep
 
     def _check_parameters(self, parameters: dict[str, float]) -> None:
         unknown = sorted(set(parameters) - set(self.parameter_names))
@@ -76,7 +80,10 @@ class FmuPlant:
 
     def outputs(self) -> np.ndarray:
         """The output port, in ``output_names`` order; PlantError if not finite."""
-        values = np.asarray(self._fmu.getReal(self._output_vrs))
+        port = self._outputs
+        if self._get_real(self._component, port.vrs, port.n, port.buffer) != 0:
+            raise PlantError("fmi2GetReal failed on the outputs")
+        values = port.values.copy()
         if not np.all(np.isfinite(values)):
             bad = [n for n, v in zip(self.output_names, values) if not np.isfinite(v)]
             raise PlantError(f"plant output(s) not finite: {', '.join(bad)}")
@@ -84,15 +91,23 @@ class FmuPlant:
 
     def set_inputs(self, values: Sequence[float]) -> None:
         """The input port, in ``input_names`` order."""
-        self._fmu.setReal(self._input_vrs, list(values))
+        port = self._inputs
+        port.values[:] = values
+        if self._set_real(self._component, port.vrs, port.n, port.buffer) != 0:
+            raise PlantError("fmi2SetReal failed on the inputs")
 
     def step(self, tick: int) -> None:
         """Advance from ``t = tick*dt`` to ``(tick+1)*dt``."""
-        try:
-            self._fmu.doStep(currentCommunicationPoint=tick * self.step_size,
-                             communicationStepSize=self.step_size)
-        except Exception as err:  # fmpy raises on any non-OK status
-            raise PlantError(f"fmi2DoStep failed at tick {tick}: {err}") from None
+        status = self._do_step(self._component, tick * self.step_size, self.step_size, 1)
+        if status != 0:
+            raise PlantError(f"fmi2DoStep failed at tick {tick} (status {status})"
+                             f"{self._non_finite()}")
+
+    def _non_finite(self) -> str:
+        """``; not finite: a, b`` for the outputs that are NaN or inf, else ''."""
+        values = self.get(self.output_names)
+        bad = [n for n, v in zip(self.output_names, values) if not np.isfinite(v)]
+        return f"; not finite: {', '.join(bad)}" if bad else ""
 
     def close(self) -> None:
         self._fmu.terminate()
@@ -104,3 +119,13 @@ class FmuPlant:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+class _RealPort:
+    """Value references and a reusable float64 buffer for one port (no per-call allocation)."""
+
+    def __init__(self, vrs: Sequence[int]):
+        self.n = len(vrs)
+        self.vrs = (fmi2ValueReference * self.n)(*vrs)
+        self.buffer = (fmi2Real * self.n)()
+        self.values = np.frombuffer(self.buffer, dtype=np.float64) if self.n else np.empty(0)
