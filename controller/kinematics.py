@@ -1,0 +1,102 @@
+"""Direct and differential kinematics of the BB2 rover (dissertation Section 3.2).
+
+Vectorised over the six wheels; the one place these quantities are computed.
+
+Conventions: rover frame 'r' (x forward, y left, z up) at the CoG; bogie j
+turns by q_b[j] about its fixed axis a_j through its pivot p_j (right-hand
+rule, ``bb2_geometry.BOGIE_AXES``); the steering frame 's_i' is fixed to the
+wheel's bogie and equals 'r' in orientation at q_b = 0, its z axis is the
+steering axis; the contact point c_i lies on that axis, ``LEG_LENGTH`` below
+the steering joint (zero contact angle, Section 1.5), so r_ci|r depends on q_b
+only. The contact frame 'c_i' is 's_i' turned by the steering angle q_s[i]
+about z. Generalised velocity: qd = [v_r (3), w_r (3), qd_b (3)], v_r and w_r
+in the rover frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .bb2_geometry import (BOGIE_AXES, BOGIE_PIVOTS, LEG_LENGTH, N_WHEELS, STEERING_JOINTS,
+                           WHEEL_BOGIE)
+
+_LEG = STEERING_JOINTS + np.array([0.0, 0.0, -LEG_LENGTH])   # pivot -> contact at q_b = 0
+_AXES = BOGIE_AXES[WHEEL_BOGIE]                                # (6, 3) axis of each wheel's bogie
+_PIVOTS = BOGIE_PIVOTS[WHEEL_BOGIE]
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrices S(v) with S(v) w = v x w, for v of shape (..., 3) (2.26)."""
+    v = np.asarray(v, dtype=float)
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
+    return S
+
+
+def axis_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rotation matrices about unit ``axes`` (n, 3) by ``angles`` (n,) (Rodrigues)."""
+    K = skew(axes)
+    s, c = np.sin(angles)[:, None, None], np.cos(angles)[:, None, None]
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def bogie_rotations(q_b: np.ndarray) -> np.ndarray:
+    """^rR_si(q_b) (6, 3, 3): orientation of each steering frame in the rover frame."""
+    return axis_rotations(_AXES, np.asarray(q_b, dtype=float)[WHEEL_BOGIE])
+
+
+def contact_positions(q_b: np.ndarray) -> np.ndarray:
+    """r_ci|r(q_b) (6, 3) in the rover frame, the translation of ^rT_ci (3.2)."""
+    return _PIVOTS + np.einsum("nij,nj->ni", bogie_rotations(q_b), _LEG)
+
+
+def relative_jacobians(q_b: np.ndarray) -> np.ndarray:
+    """J_i,rel(q_b) (6, 3, 3): v_ci|r = J_i,rel qd_b (3.3); column j is a_j x (r_ci - p_j) for
+    the wheel's own bogie j, zero otherwise."""
+    J = np.zeros((N_WHEELS, 3, 3))
+    J[np.arange(N_WHEELS), :, WHEEL_BOGIE] = np.cross(_AXES, contact_positions(q_b) - _PIVOTS)
+    return J
+
+
+def absolute_jacobians(q_b: np.ndarray) -> np.ndarray:
+    """J_i,abs(q_b) = [I, -S(r_ci|r), J_i,rel] (6, 3, 9): ^rv_ci|0 = J_i,abs qd (3.4)."""
+    J = np.empty((N_WHEELS, 3, 9))
+    J[:, :, 0:3] = np.eye(3)
+    J[:, :, 3:6] = -skew(contact_positions(q_b))
+    J[:, :, 6:9] = relative_jacobians(q_b)
+    return J
+
+
+def contact_jacobians(q_b: np.ndarray) -> np.ndarray:
+    """J_ci(q_b) = ^siR_r J_i,abs (6, 3, 9): contact velocity in the non-steered s-frame (3.5)."""
+    return np.einsum("nji,njk->nik", bogie_rotations(q_b), absolute_jacobians(q_b))
+
+
+def contact_velocities(q_b: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """^siv_ci|0 (6, 3) for qd = [v_r, w_r, qd_b] (3.5)."""
+    return contact_jacobians(q_b) @ np.asarray(qd, dtype=float)
+
+
+def steering_rotations(q_s: np.ndarray) -> np.ndarray:
+    """^ciR_si(q_s) (6, 3, 3): rotation by -q_s[i] about z (3.6)."""
+    c, s = np.cos(q_s), np.sin(q_s)
+    R = np.zeros((len(q_s), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, s, -s, c, 1.0
+    return R
+
+
+def contact_frame_velocities(q_b: np.ndarray, q_s: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """^civ_ci|0 (6, 3): contact velocities in the steered contact frames (3.6)."""
+    return np.einsum("nij,nj->ni", steering_rotations(q_s), contact_velocities(q_b, qd))
+
+
+def force_map(q_b: np.ndarray) -> np.ndarray:
+    """J^T(q_b) (9, 18): [F_r; T_r; tau_qb] = J^T ^sF_c for the stacked s-frame forces (3.7), (3.8)."""
+    return contact_jacobians(q_b).reshape(3 * N_WHEELS, 9).T
+
+
+def rover_force_map(q_b: np.ndarray) -> np.ndarray:
+    """J_F^T(q_b) (6, 18): the rover force and torque rows of (3.8), i.e. (3.9)."""
+    return force_map(q_b)[:6]
