@@ -37,6 +37,42 @@ def _rig(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    from fmus.build import build_fmu
+    from .orchestrator import default_out_dir, run_scenario
+    from .scenario import load_scenario
+    overrides = list(args.set)
+    if args.controller:
+        overrides.append(f"controller.name={args.controller!r}".replace("'", '"'))
+    if args.stop_time is not None:
+        overrides.append(f"duration={args.stop_time!r}")
+    if args.csv:
+        overrides.append("output.csv=true")
+    if args.transport:
+        overrides.append(f'bus.transport="{args.transport}"')
+    scenario = load_scenario(args.scenario, overrides)
+    fmu = build_fmu(scenario.plant.model)
+    out = Path(args.out or scenario.output.dir or default_out_dir(scenario))
+    outcome = run_scenario(scenario, fmu, out, attach=args.attach, realtime=args.realtime,
+                           progress=sys.stderr.isatty(), scenario_file=str(args.scenario))
+    print(f"{scenario.name} with {scenario.controller.name}: {outcome.status}"
+          f"{', ' + outcome.reason if outcome.reason else ''} (last tick {outcome.last_tick})")
+    print(f"results: {outcome.out_dir}")
+    return outcome.exit_code
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from controller import registry
+    from .controller_session import ControllerSession, serve
+    from .transport import listen
+    if args.controller is not None and args.controller not in registry.available():
+        print(f"rover-cosim: error: unknown controller {args.controller!r} "
+              f"(known: {', '.join(registry.available())})", file=sys.stderr)
+        return 2
+    with listen(args.endpoint) as channel:
+        return serve(channel, ControllerSession(serves=args.controller))
+
+
 def _parser() -> argparse.ArgumentParser:
     from fmus.build import BUILD_DIR, MODELICA_DIR
     parser = argparse.ArgumentParser(prog="rover-cosim", description=__doc__.splitlines()[0])
@@ -53,14 +89,45 @@ def _parser() -> argparse.ArgumentParser:
     rig.add_argument("--out", default="results/single-wheel-rig", help="output directory")
     rig.add_argument("--stop-time", type=float, default=40.0, help="duration in s")
     rig.set_defaults(run=_rig)
+    run = sub.add_parser("run", help="run a scenario: plant FMU and controller in lockstep")
+    run.add_argument("scenario", type=Path, help="scenario file (TOML)")
+    run.add_argument("--controller", help="controller name (overrides controller.name)")
+    run.add_argument("--transport", choices=("zmq", "zmq-ipc", "udp", "shm", "inproc"),
+                     help="bus transport (overrides bus.transport)")
+    run.add_argument("--attach", metavar="ENDPOINT",
+                     help="connect to a controller already listening instead of starting one")
+    run.add_argument("--out", help="output folder (default results/<scenario>-<controller>-<time>)")
+    run.add_argument("--csv", action="store_true", help="also write results.csv")
+    run.add_argument("--stop-time", type=float, help="duration in s (overrides duration)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scenario field, e.g. plant.parameters.k_s=2e5")
+    run.add_argument("--realtime", action="store_true", help="pace to the wall clock")
+    run.set_defaults(run=_run)
+    controller = sub.add_parser("controller", help="controller process commands")
+    csub = controller.add_subparsers(dest="controller_command", required=True)
+    serve = csub.add_parser("serve", help="answer one lockstep session on an endpoint")
+    serve.add_argument("--controller", help="serve only this controller (default: the one the "
+                       "orchestrator's handshake names)")
+    serve.add_argument("--endpoint", required=True,
+                       help="zmq+tcp://HOST:PORT, zmq+ipc://PATH, udp://HOST:PORT or shm://NAME")
+    serve.set_defaults(run=_serve)
     return parser
+
+
+def _user_errors() -> tuple[type[Exception], ...]:
+    from .handshake import HandshakeError
+    from .plant import PlantParameterError
+    from .scenario import ScenarioError
+    from .transport import EndpointInUse
+    return (BuildError, ScenarioError, HandshakeError, EndpointInUse, PlantParameterError)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    user_errors = _user_errors()
     try:
         return args.run(args)
-    except BuildError as err:
+    except user_errors as err:
         print(f"rover-cosim: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

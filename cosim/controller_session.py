@@ -23,7 +23,10 @@ from .frames import END_OF_RUN, CommandFrame, SensorFrame
 
 
 class ControllerSession:
-    def __init__(self):
+    """One session; ``serves`` pins the controller name a handshake may ask for."""
+
+    def __init__(self, serves: str | None = None):
+        self.serves = serves
         self.controller = None
         self.finished = False
 
@@ -43,6 +46,10 @@ class ControllerSession:
     def _open(self, payload: bytes) -> bytes:
         try:
             request = handshake.parse_request(payload)
+            if self.serves is not None and request["controller"] != self.serves:
+                raise handshake.HandshakeError(
+                    f"this process serves controller {self.serves!r}, the orchestrator asks "
+                    f"for {request['controller']!r}")
             controller = registry.create(request["controller"])
             controller.reset(request["params"], float(request["dt"]))
             ports = handshake.ControllerPorts(controller.inputs, controller.outputs,

@@ -1,0 +1,48 @@
+"""Transport layer of the co-simulation bus: lockstep request/reply channels.
+
+``listen(endpoint)`` is the controller side (``recv`` a request, ``send`` the
+reply, alternating); ``connect(endpoint)`` is the orchestrator side (``send``
+a request, ``recv`` the reply). Every transport delivers each request and
+each reply exactly once, in order, with the payload bytes unchanged.
+
+=====================  ====================================================
+endpoint               transport (module)
+=====================  ====================================================
+``zmq+tcp://H:P``      pyzmq DEALER/ROUTER over TCP (``zmq_channel``)
+``zmq+ipc:///path``    pyzmq DEALER/ROUTER over a Unix socket (``zmq_channel``)
+``udp://H:P``          UDP, sequence numbers and retransmission (``udp_channel``);
+                       ``?poll=busy`` spins on a non-blocking socket,
+                       ``?linger=S`` how long the listen side's close() answers resends
+``shm://NAME``         shared memory, two slots, busy-waiting (``shm_channel``);
+                       ``?size=BYTES`` sets the slot capacity
+=====================  ====================================================
+"""
+
+from __future__ import annotations
+
+from .channel import Channel
+from .endpoint import Endpoint, free_endpoint, parse_endpoint
+from .errors import EndpointInUse, TransportError, TransportTimeout
+from .shm_channel import ShmConnectChannel, ShmListenChannel
+from .udp_channel import UdpConnectChannel, UdpListenChannel
+from .zmq_channel import ZmqConnectChannel, ZmqListenChannel
+
+__all__ = ["Channel", "EndpointInUse", "TransportError", "TransportTimeout",
+           "connect", "free_endpoint", "listen", "parse_endpoint", "Endpoint"]
+
+_LISTEN = {"zmq+tcp": ZmqListenChannel, "zmq+ipc": ZmqListenChannel,
+           "udp": UdpListenChannel, "shm": ShmListenChannel}
+_CONNECT = {"zmq+tcp": ZmqConnectChannel, "zmq+ipc": ZmqConnectChannel,
+            "udp": UdpConnectChannel, "shm": ShmConnectChannel}
+
+
+def listen(endpoint: str) -> Channel:
+    """The controller side of ``endpoint``: bound/created now (EndpointInUse if taken)."""
+    parsed = parse_endpoint(endpoint)
+    return _LISTEN[parsed.scheme](parsed)
+
+
+def connect(endpoint: str) -> Channel:
+    """The orchestrator side of ``endpoint``; never blocks (the listen side may start later)."""
+    parsed = parse_endpoint(endpoint)
+    return _CONNECT[parsed.scheme](parsed)

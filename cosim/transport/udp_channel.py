@@ -1,0 +1,295 @@
+"""UDP transport with a stop-and-wait reliability layer (one request in flight).
+
+Datagram layout (little-endian, 20-byte header, then the payload unchanged)::
+
+    offset 0  magic    4 bytes  b"CSU1"
+    offset 4  kind     uint8    1 = request, 2 = reply
+    offset 5  reserved 3 bytes  zero
+    offset 8  session  uint32   random, fixed per connect-side channel, never 0
+    offset 12 seq      uint64   request number 1, 2, 3, ...; a reply repeats it
+
+Payloads are at most ``MAX_PAYLOAD`` (16 KiB) bytes; larger raise
+TransportError. Datagrams with a wrong magic or kind, or longer than the
+header plus ``MAX_PAYLOAD``, are dropped.
+
+Connect side: numbers its requests; if no reply with the current sequence
+arrives within the retransmission timeout (``RTO_INITIAL`` = 20 ms, doubling
+per resend, capped at ``RTO_MAX``), it resends the same datagram. Replies with
+another session or sequence are dropped, so each reply reaches the caller
+exactly once. ``recv(timeout)`` raises TransportTimeout after ``timeout``
+seconds in total. Its socket is connected, so the kernel filters other
+senders; ICMP port-unreachable (listen side not up yet, or gone) counts as a
+lost datagram.
+
+Listen side: remembers the session, the last delivered sequence and its
+reply datagram. A request with ``seq == last + 1`` of the current session,
+or ``seq == 1`` of a new session (the peer address is then learned from it),
+is delivered; a duplicate (``seq == last``) gets the cached reply re-sent and
+is NOT delivered again; anything else (stale sequence) is dropped. The last
+reply may be lost too, after which the application typically closes: so
+``close()`` lingers until ``LINGER`` (0.5 s; option ``?linger=SECONDS``) has
+passed since that reply and answers retransmissions of its request meanwhile
+(like TCP's TIME_WAIT; covers the resends at 20, 60, 140 and 300 ms).
+
+Polling: ``udp://HOST:PORT`` uses a blocking socket whose receive timeout
+(SO_RCVTIMEO) is ``TICK`` = 10 ms, or less near a deadline: one system call
+per datagram, the clock checked at least every tick (so a retransmission is
+due at most a tick late); ``udp://HOST:PORT?poll=busy`` spins on a
+non-blocking socket (see ``spin``).
+"""
+
+from __future__ import annotations
+
+import errno
+import math
+import secrets
+import socket
+import struct
+import time
+
+from .channel import CONNECT, LISTEN, LockstepChannel
+from .endpoint import Endpoint
+from .errors import EndpointInUse, TransportError, TransportTimeout
+from .spin import SPIN_RANGE, Backoff
+
+HEADER = struct.Struct("<4sB3xIQ")
+MAGIC = b"CSU1"
+REQUEST = 1
+REPLY = 2
+MAX_PAYLOAD = 16 * 1024
+RTO_INITIAL = 0.020
+RTO_MAX = 0.320
+LINGER = 0.5
+TICK = 0.010  # longest single blocking receive: a constant SO_RCVTIMEO needs no setsockopt per call
+_LOST = (BlockingIOError, ConnectionRefusedError)  # a datagram that did not go out counts as lost
+
+
+def pack(kind: int, session: int, seq: int, payload: bytes) -> bytes:
+    """One datagram: header followed by the payload."""
+    return HEADER.pack(MAGIC, kind, session, seq) + payload
+
+
+class _UdpChannel(LockstepChannel):
+    """Socket, receive buffer and the (blocking or busy) wait for one datagram."""
+
+    def __init__(self, endpoint: Endpoint, role: str):
+        super().__init__(endpoint.url, role)
+        family, address = _resolve(endpoint)
+        self._address = address
+        self._sock = socket.socket(family, socket.SOCK_DGRAM)
+        self._busy = endpoint.option("poll", "block") == "busy"
+        self._sock.setblocking(not self._busy)
+        self._rcvtimeo = -1.0  # not set yet (the kernel default 0 means "no timeout")
+        self._buf = bytearray(HEADER.size + MAX_PAYLOAD + 1)
+        self._view = memoryview(self._buf)
+
+    def _check_size(self, payload: bytes) -> None:
+        if len(payload) > MAX_PAYLOAD:
+            raise self._error(f"payload of {len(payload)} bytes exceeds the UDP limit of {MAX_PAYLOAD}")
+
+    def _wait_datagram(self, until: float):
+        """``(nbytes, address)`` of the next datagram, or None once ``until`` has passed."""
+        while True:
+            try:
+                received = self._busy_recv(until) if self._busy else self._blocking_recv(until)
+            except ConnectionRefusedError:
+                continue  # ICMP from an earlier send: the peer was not there; keep waiting
+            if received is not None or time.perf_counter() >= until:
+                return received
+
+    def _blocking_recv(self, until: float):
+        """One blocking recvfrom of at most ``TICK`` (SO_RCVTIMEO); None if nothing came."""
+        remaining = until - time.perf_counter()
+        try:
+            if remaining <= 0:
+                return self._sock.recvfrom_into(self._buf, 0, socket.MSG_DONTWAIT)
+            self._set_rcvtimeo(min(remaining, TICK))
+            return self._sock.recvfrom_into(self._buf)
+        except BlockingIOError:  # EAGAIN: SO_RCVTIMEO expired
+            return None
+
+    def _set_rcvtimeo(self, seconds: float) -> None:
+        if seconds == self._rcvtimeo:
+            return
+        whole = int(seconds)
+        micros = min(999_999, round((seconds - whole) * 1e6))
+        if whole == 0 and micros == 0:
+            micros = 1  # a zero timeval would mean "block forever"
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", whole, micros))
+        self._rcvtimeo = seconds
+
+    def _busy_recv(self, until: float):
+        recvfrom_into, buf = self._sock.recvfrom_into, self._buf
+        for _ in SPIN_RANGE:
+            try:
+                return recvfrom_into(buf)
+            except BlockingIOError:
+                pass
+        backoff = Backoff(until)
+        while True:
+            try:
+                return recvfrom_into(buf)
+            except BlockingIOError:
+                if not backoff.pause():
+                    return None
+
+    def _parse(self, nbytes: int, kind: int):
+        """``(session, seq, payload)`` of a well-formed datagram of ``kind``, else None."""
+        if nbytes < HEADER.size or nbytes > HEADER.size + MAX_PAYLOAD:
+            return None
+        magic, got_kind, session, seq = HEADER.unpack_from(self._buf)
+        if magic != MAGIC or got_kind != kind:
+            return None
+        return session, seq, bytes(self._view[HEADER.size:nbytes])
+
+    def _release(self) -> None:
+        self._view.release()
+        self._sock.close()
+
+
+class UdpConnectChannel(_UdpChannel):
+    """Orchestrator side: numbers requests and retransmits until the matching reply arrives."""
+
+    def __init__(self, endpoint: Endpoint):
+        super().__init__(endpoint, CONNECT)
+        self._session = secrets.randbits(32) or 1
+        self._seq = 0
+        self._request = b""
+        self._rto = RTO_INITIAL
+        self._resend_at = 0.0
+        try:
+            self._sock.connect(self._address)
+        except OSError as exc:
+            self._sock.close()
+            raise TransportError(f"{endpoint.url}: cannot address the peer: {exc}") from None
+
+    def send(self, payload: bytes) -> None:
+        payload = self._begin_send(payload)
+        self._check_size(payload)
+        self._seq += 1
+        self._request = pack(REQUEST, self._session, self._seq, payload)
+        self._rto = RTO_INITIAL
+        self._transmit()
+        self._sent()
+
+    def recv(self, timeout: float) -> bytes:
+        self._begin_recv()
+        deadline = time.perf_counter() + timeout
+        while True:
+            if time.perf_counter() >= self._resend_at:
+                self._rto = min(2 * self._rto, RTO_MAX)
+                self._transmit()
+            received = self._wait_datagram(min(deadline, self._resend_at))
+            reply = self._reply(received[0]) if received else None
+            if reply is not None:
+                self._received()
+                return reply
+            if time.perf_counter() >= deadline:
+                raise TransportTimeout(f"{self.endpoint}: no reply within {timeout:g} s "
+                                       f"(request {self._seq}, retransmitted every <= {self._rto:g} s)")
+
+    def _transmit(self) -> None:
+        self._resend_at = time.perf_counter() + self._rto
+        try:
+            self._sock.send(self._request)
+        except _LOST:
+            pass  # retransmitted when the RTO expires
+        except OSError as exc:
+            raise self._error(f"send failed: {exc}") from None
+
+    def _reply(self, nbytes: int) -> bytes | None:
+        parsed = self._parse(nbytes, REPLY)
+        if parsed is None or parsed[0] != self._session or parsed[1] != self._seq:
+            return None
+        return parsed[2]
+
+
+class UdpListenChannel(_UdpChannel):
+    """Controller side: delivers each request once, answers duplicates from the reply cache."""
+
+    def __init__(self, endpoint: Endpoint):
+        super().__init__(endpoint, LISTEN)
+        self._session = 0
+        self._seq = 0
+        self._peer = None
+        self._reply_datagram = b""
+        self._replied_at = -math.inf
+        self._linger = endpoint.number_option("linger", LINGER)
+        try:
+            self._sock.bind(self._address)
+        except OSError as exc:
+            self._sock.close()
+            if exc.errno == errno.EADDRINUSE:
+                raise EndpointInUse(f"{endpoint.url}: UDP address {endpoint.host}:{endpoint.port} "
+                                    f"in use") from None
+            raise TransportError(f"{endpoint.url}: bind failed: {exc}") from None
+
+    def recv(self, timeout: float) -> bytes:
+        self._begin_recv()
+        deadline = time.perf_counter() + timeout
+        while True:
+            received = self._wait_datagram(deadline)
+            if received is None:
+                raise TransportTimeout(f"{self.endpoint}: no request within {timeout:g} s")
+            payload = self._request(*received)
+            if payload is not None:
+                self._received()
+                return payload
+
+    def _request(self, nbytes: int, address) -> bytes | None:
+        """The payload if this datagram is the next request; re-answer duplicates; drop the rest."""
+        parsed = self._parse(nbytes, REQUEST)
+        if parsed is None:
+            return None
+        session, seq, payload = parsed
+        continues = session == self._session and seq == self._seq + 1
+        if continues or (session != self._session and seq == 1):
+            self._session, self._seq, self._peer = session, seq, address
+            self._reply_datagram = b""
+            return payload
+        if session == self._session and seq == self._seq and self._reply_datagram:
+            self._transmit(self._reply_datagram, address)
+        return None
+
+    def send(self, payload: bytes) -> None:
+        payload = self._begin_send(payload)
+        self._check_size(payload)
+        self._reply_datagram = pack(REPLY, self._session, self._seq, payload)
+        self._transmit(self._reply_datagram, self._peer)
+        self._replied_at = time.perf_counter()
+        self._sent()
+
+    def _release(self) -> None:
+        self._linger_for_retransmissions()
+        super()._release()
+
+    def _linger_for_retransmissions(self) -> None:
+        """Answer duplicates of the last request until ``linger`` after its reply; deliver nothing."""
+        until = self._replied_at + self._linger
+        try:
+            while self._reply_datagram and time.perf_counter() < until:
+                received = self._wait_datagram(until)
+                if received is None:
+                    return
+                parsed = self._parse(received[0], REQUEST)
+                if parsed and parsed[0] == self._session and parsed[1] == self._seq:
+                    self._transmit(self._reply_datagram, received[1])
+        except (OSError, TransportError):
+            return  # closing anyway
+
+    def _transmit(self, datagram: bytes, address) -> None:
+        try:
+            self._sock.sendto(datagram, address)
+        except _LOST:
+            pass  # the connect side retransmits its request; the cache answers it
+        except OSError as exc:
+            raise self._error(f"send to {address} failed: {exc}") from None
+
+
+def _resolve(endpoint: Endpoint):
+    try:
+        info = socket.getaddrinfo(endpoint.host, endpoint.port, type=socket.SOCK_DGRAM)
+    except socket.gaierror as exc:
+        raise TransportError(f"{endpoint.url}: cannot resolve {endpoint.host!r}: {exc}") from None
+    family, _, _, _, address = info[0]
+    return family, address

@@ -1,0 +1,198 @@
+"""pyzmq transport: DEALER (connect side) to ROUTER (listen side), tcp or ipc.
+
+Protocol. Every message is one frame: ``seq`` (uint64 little-endian, 8 bytes)
+followed by the payload unchanged. Requests are numbered 1, 2, 3, ...; a
+reply repeats its request's number. The DEALER's routing id is a random
+8-byte session id fixed for the channel's life, so the ROUTER receives
+``[session, seq + payload]`` and replies ``[session, seq + reply]``.
+
+Sequence rules (TCP and ipc already deliver in order and exactly once while
+connected; the numbers guard against stale traffic): the listen side delivers
+a request only if it continues its session (``seq == last + 1``) or starts a
+new one (new session id, ``seq == 1``; the peer is then replaced); anything
+else is dropped. The connect side accepts only the reply carrying the
+sequence number of its outstanding request and drops any other.
+
+Timeouts use RCVTIMEO (one libzmq call per receive); sockets close with
+LINGER 0. libzmq silently unlinks an existing ipc socket file on bind, so the
+listen side first probes the path with a plain Unix-socket connect and raises
+EndpointInUse if someone answers; it removes the socket file on close. libzmq
+closes a listener asynchronously, so a listen in the same process on an
+address that process just closed retries the bind for up to a second.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import stat
+import struct
+import time
+
+import zmq
+
+from .channel import CONNECT, LISTEN, LockstepChannel
+from .endpoint import Endpoint
+from .errors import EndpointInUse, TransportError, TransportTimeout
+
+SEQ = struct.Struct("<Q")
+REBIND_WAIT = 1.0  # seconds libzmq's I/O thread may take to close a listener after close()
+_RELEASED: dict[str, float] = {}  # address -> time this process closed its listener there
+
+
+class _ZmqChannel(LockstepChannel):
+    """Socket set-up, timed receive and close shared by both sides."""
+
+    def __init__(self, endpoint: Endpoint, role: str, kind: int):
+        super().__init__(endpoint.url, role)
+        self._sock = zmq.Context.instance().socket(kind)
+        self._sock.linger = 0
+        if ":" in endpoint.host:
+            self._sock.ipv6 = True
+        self._rcvtimeo = -1
+        self._seq = 0
+
+    def _recv(self, remaining: float, frames: bool):
+        """The next message (a frame list if ``frames``), or None after ``remaining`` seconds."""
+        timeout_ms = max(0, math.ceil(remaining * 1000.0))
+        if timeout_ms != self._rcvtimeo:
+            self._sock.rcvtimeo = self._rcvtimeo = timeout_ms
+        try:
+            return self._sock.recv_multipart() if frames else self._sock.recv()
+        except zmq.Again:
+            return None
+        except zmq.ZMQError as exc:
+            raise self._error(f"receive failed: {exc}") from None
+
+    def _send(self, *frames: bytes) -> None:
+        try:
+            if len(frames) == 1:
+                self._sock.send(frames[0])
+            else:
+                self._sock.send_multipart(frames)
+        except zmq.ZMQError as exc:
+            raise self._error(f"send failed: {exc}") from None
+
+    def _release(self) -> None:
+        self._sock.close(linger=0)
+
+
+class ZmqConnectChannel(_ZmqChannel):
+    """Orchestrator side: a DEALER connected to the controller's ROUTER."""
+
+    def __init__(self, endpoint: Endpoint):
+        super().__init__(endpoint, CONNECT, zmq.DEALER)
+        self._sock.routing_id = b"\x01" + os.urandom(7)  # a leading 0 byte is reserved
+        self._sock.connect(endpoint.zmq_address)
+
+    def send(self, payload: bytes) -> None:
+        payload = self._begin_send(payload)
+        self._send(SEQ.pack(self._seq + 1) + payload)
+        self._seq += 1
+        self._sent()
+
+    def recv(self, timeout: float) -> bytes:
+        self._begin_recv()
+        deadline = time.perf_counter() + timeout
+        remaining = timeout
+        while True:
+            message = self._recv(remaining, frames=False)
+            if message is None:
+                raise TransportTimeout(f"{self.endpoint}: no reply within {timeout:g} s "
+                                       f"(request {self._seq})")
+            if len(message) >= SEQ.size and SEQ.unpack_from(message)[0] == self._seq:
+                self._received()
+                return message[SEQ.size:]
+            remaining = deadline - time.perf_counter()
+
+
+class ZmqListenChannel(_ZmqChannel):
+    """Controller side: a ROUTER bound to the endpoint, serving one session at a time."""
+
+    def __init__(self, endpoint: Endpoint):
+        super().__init__(endpoint, LISTEN, zmq.ROUTER)
+        self._sock.router_handover = 1  # a reconnecting DEALER (same session id) takes over
+        self._peer = b""
+        self._address = endpoint.zmq_address
+        self._ipc_path = endpoint.path if endpoint.scheme == "zmq+ipc" else ""
+        try:
+            if self._ipc_path:
+                _refuse_live_ipc_socket(endpoint)
+            self._bind(self._address)
+        except TransportError:
+            self._sock.close(linger=0)
+            raise
+        except zmq.ZMQError as exc:
+            self._sock.close(linger=0)
+            if exc.errno == zmq.EADDRINUSE:
+                raise EndpointInUse(f"{endpoint.url}: address in use ({exc})") from None
+            raise TransportError(f"{endpoint.url}: bind failed: {exc}") from None
+
+    def _bind(self, address: str) -> None:
+        """Bind; if this process itself just closed a listener there, wait for libzmq to let go."""
+        give_up = _RELEASED.pop(address, 0.0) + REBIND_WAIT
+        while True:
+            try:
+                return self._sock.bind(address)
+            except zmq.ZMQError as exc:
+                if exc.errno != zmq.EADDRINUSE or time.monotonic() >= give_up:
+                    raise
+            time.sleep(0.005)
+
+    def recv(self, timeout: float) -> bytes:
+        self._begin_recv()
+        deadline = time.perf_counter() + timeout
+        remaining = timeout
+        while True:
+            frames = self._recv(remaining, frames=True)
+            if frames is None:
+                raise TransportTimeout(f"{self.endpoint}: no request within {timeout:g} s")
+            payload = self._accept(frames)
+            if payload is not None:
+                self._received()
+                return payload
+            remaining = deadline - time.perf_counter()
+
+    def _accept(self, frames: list[bytes]) -> bytes | None:
+        """The payload of a request that is next in its session, else None (dropped)."""
+        if len(frames) != 2 or len(frames[1]) < SEQ.size:
+            return None
+        peer, seq = frames[0], SEQ.unpack_from(frames[1])[0]
+        if peer == self._peer and seq == self._seq + 1:
+            self._seq = seq
+        elif peer != self._peer and seq == 1:
+            self._peer, self._seq = peer, 1
+        else:
+            return None
+        return frames[1][SEQ.size:]
+
+    def send(self, payload: bytes) -> None:
+        payload = self._begin_send(payload)
+        self._send(self._peer, SEQ.pack(self._seq) + payload)
+        self._sent()
+
+    def _release(self) -> None:
+        super()._release()
+        _RELEASED[self._address] = time.monotonic()
+        if self._ipc_path:  # libzmq unlinks it in its I/O thread, too late if the process exits now
+            try:
+                os.unlink(self._ipc_path)
+            except FileNotFoundError:
+                pass
+
+
+def _refuse_live_ipc_socket(endpoint: Endpoint) -> None:
+    """Raise EndpointInUse if a process accepts connections on the ipc path."""
+    try:
+        mode = os.stat(endpoint.path).st_mode
+    except FileNotFoundError:
+        return
+    if not stat.S_ISSOCK(mode):
+        raise TransportError(f"{endpoint.url}: {endpoint.path} exists and is not a socket")
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as probe:
+        try:
+            probe.connect(endpoint.path)
+        except OSError:
+            return  # stale socket file, nobody listening: libzmq replaces it
+    raise EndpointInUse(f"{endpoint.url}: ipc socket {endpoint.path} is in use by another listener")

@@ -1,0 +1,214 @@
+"""The lockstep orchestrator: exactness, determinism across transports, and failures."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from cosim.orchestrator import run_scenario
+from cosim.plant import FmuPlant
+from cosim.scenario import load_scenario
+from cosim.transport import free_endpoint
+
+REPO = Path(__file__).parents[1]
+RIG = REPO / "scenarios" / "rig_openloop.toml"
+FAULTS = Path(__file__).parent / "lockstep_faults.py"
+
+
+def run(tmp_path: Path, fmu: Path, *overrides: str, transport: str = "inproc",
+        attach: str | None = None, name: str = "run"):
+    scenario = load_scenario(RIG, list(overrides))
+    return run_scenario(scenario, fmu, tmp_path / name, transport=transport, attach=attach)
+
+
+def table(outcome) -> dict[str, np.ndarray]:
+    data = pq.read_table(outcome.out_dir / "results.parquet")
+    return {name: data.column(name).to_numpy() for name in data.column_names}
+
+
+def run_json(outcome) -> dict:
+    return json.loads((outcome.out_dir / "run.json").read_text())
+
+
+def test_lockstep_run_equals_stepping_the_plant_directly(tmp_path, single_wheel_rig_fmu):
+    """Row k holds the outputs at t_k and the command applied over [t_k, t_k+1), bit for bit."""
+    outcome = run(tmp_path, single_wheel_rig_fmu, "duration=3.0")
+    assert (outcome.status, outcome.last_tick, outcome.exit_code) == ("completed", 2999, 0)
+    rows = table(outcome)
+    assert np.array_equal(rows["tick"], np.arange(3000))
+    assert np.array_equal(rows["time"], np.arange(3000) * 1e-3)
+    scenario = load_scenario(RIG)
+    with FmuPlant(single_wheel_rig_fmu, 1e-3, scenario.plant.parameters) as plant:
+        direct = np.empty((3000, len(plant.output_names)))
+        for tick in range(3000):
+            direct[tick] = plant.outputs()
+            plant.set_inputs([0.0, 0.5 if tick >= 2000 else 0.0, 10.0])
+            plant.step(tick)
+        names = plant.output_names
+    assert np.array_equal(np.column_stack([rows[n] for n in names]), direct)
+    assert np.array_equal(rows["omega_cmd"], np.where(np.arange(3000) >= 2000, 0.5, 0.0))
+    assert np.all(rows["F_resist"] == 10.0)
+
+
+def test_results_carry_units_and_run_json(tmp_path, single_wheel_rig_fmu):
+    outcome = run(tmp_path, single_wheel_rig_fmu, "duration=0.5", "output.csv=true")
+    schema = pq.read_schema(outcome.out_dir / "results.parquet")
+    assert schema.field("F_N").metadata[b"unit"] == b"N"
+    assert schema.field("ref.v_x.d1").metadata[b"unit"] == b"m/s2"
+    record = run_json(outcome)
+    assert record["status"] == "completed" and record["last_tick"] == 499
+    assert record["fmu"]["guid"] and record["versions"]["fmpy"] == "0.3.32"
+    assert record["timing"]["rtf_total"] > 0 and "p99_us" in record["timing"]["plant"]
+    csv_lines = (outcome.out_dir / "results.csv").read_text().splitlines()
+    assert len(csv_lines) == 501 and csv_lines[0].startswith("tick,time[s],x[m]")
+
+
+@pytest.mark.parametrize("transport", ["zmq", "zmq-ipc", "udp", "shm"])
+def test_every_transport_gives_bit_identical_results(tmp_path, single_wheel_rig_fmu, transport):
+    reference = table(run(tmp_path, single_wheel_rig_fmu, "duration=2.5", name="inproc"))
+    outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.5", transport=transport, name=transport)
+    assert outcome.status == "completed", outcome.reason
+    rows = table(outcome)
+    assert rows.keys() == reference.keys()
+    for name, values in reference.items():
+        assert values.tobytes() == rows[name].tobytes(), name
+
+
+def start_faulty_controller(mode: str, tick: int, kind: str = "zmq") -> tuple[str, subprocess.Popen]:
+    endpoint = free_endpoint(kind)
+    process = subprocess.Popen([sys.executable, str(FAULTS), endpoint, mode, str(tick)], cwd=REPO)
+    return endpoint, process
+
+
+@pytest.mark.parametrize("mode, reason", [
+    ("die", "tick 700: no command frame within 2 s: controller at"),
+    ("hang", "tick 700: no command frame within 2 s: controller at"),
+    ("wrong-tick", "tick 700: out-of-order command frame: expected tick 700, got tick 701"),
+    ("short", "tick 700: malformed command frame"),
+])
+def test_faulty_controller_aborts_and_keeps_every_completed_tick(tmp_path, single_wheel_rig_fmu,
+                                                                  mode, reason):
+    endpoint, process = start_faulty_controller(mode, 700)
+    try:
+        outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="zmq",
+                      attach=endpoint)
+    finally:
+        process.kill()
+        process.wait()
+    assert (outcome.status, outcome.last_tick, outcome.exit_code) == ("aborted", 699, 1)
+    assert outcome.reason.startswith(reason), outcome.reason
+    assert np.array_equal(table(outcome)["tick"], np.arange(700))
+    record = run_json(outcome)
+    assert record["status"] == "aborted" and record["last_tick"] == 699 and record["rows"] == 700
+
+
+def test_non_finite_plant_output_is_named(tmp_path, single_wheel_rig_fmu):
+    """An infinite force input from t = 0.3 s makes the states non-finite in that step."""
+    outcome = run(tmp_path, single_wheel_rig_fmu, "duration=1.0",
+                  'controller.params.commands.F_resist=[[0.0, 10.0], [0.3, inf]]')
+    assert outcome.status == "aborted" and outcome.last_tick == 299, outcome.reason
+    assert outcome.reason.startswith("fmi2DoStep failed at tick 300")
+    assert "not finite: x, " in outcome.reason and "vx" in outcome.reason
+
+
+def cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *args], capture_output=True,
+                          text=True, cwd=REPO, **kwargs)
+
+
+def test_cli_run_completes_over_zmq(tmp_path):
+    result = cli("run", str(RIG), "--stop-time", "0.5", "--out", str(tmp_path / "r"))
+    assert result.returncode == 0, result.stderr
+    assert "rig_openloop with openloop: completed" in result.stdout
+    assert pq.read_table(tmp_path / "r" / "results.parquet").num_rows == 500
+
+
+def test_cli_user_errors_exit_2_in_one_line(tmp_path):
+    result = cli("run", str(RIG), "--set", "duration=-1", "--out", str(tmp_path / "r"))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert f"{RIG}: duration: -1: Input should be greater than 0" in result.stderr
+    assert not (tmp_path / "r").exists()  # refused before any FMU was loaded
+    result = cli("run", str(RIG), "--set", "controller.params.commands.F_push=[[0.0, 1.0]]",
+                 "--transport", "inproc", "--out", str(tmp_path / "m"))
+    assert result.returncode == 2 and "schema mismatch" in result.stderr
+    assert "'F_push' is not a plant input" in result.stderr
+    result = cli("run", str(RIG), "--set", "plant.parameters.k_typo=1", "--out", str(tmp_path / "p"))
+    assert result.returncode == 2 and "has no parameter(s) k_typo" in result.stderr
+
+
+def test_endpoint_in_use_is_a_user_error():
+    import socket
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+        result = cli("controller", "serve", "--endpoint", f"udp://127.0.0.1:{port}")
+    assert result.returncode == 2 and f"127.0.0.1:{port}" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_ctrl_c_flushes_and_exits_130(tmp_path):
+    out = tmp_path / "r"
+    process = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(RIG),
+                                "--stop-time", "600", "--out", str(out)], cwd=REPO,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not _running(out):
+        time.sleep(0.2)
+    time.sleep(1.5)
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=30)
+    assert process.returncode == 130, stderr
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "aborted" and record["reason"] == "interrupted"
+    rows = pq.read_table(out / "results.parquet").num_rows
+    assert rows == record["last_tick"] + 1 > 0
+
+
+def _running(out: Path) -> bool:
+    try:
+        return json.loads((out / "run.json").read_text())["status"] == "running"
+    except (OSError, ValueError):
+        return False
+
+
+def test_realtime_paces_to_the_wall_clock(tmp_path, single_wheel_rig_fmu):
+    scenario = load_scenario(RIG, ["duration=0.4"])
+    start = time.perf_counter()
+    outcome = run_scenario(scenario, single_wheel_rig_fmu, tmp_path / "rt", transport="inproc",
+                           realtime=True)
+    assert time.perf_counter() - start >= 0.4 and outcome.status == "completed"
+    timing = run_json(outcome)["timing"]
+    assert timing["rtf_total"] <= 1.0 + 1e-6 and timing["overruns"] >= 0
+
+
+def test_udp_with_5_percent_loss_is_bit_identical_to_zeromq(tmp_path, single_wheel_rig_fmu):
+    """A relay drops 5 % of datagrams each way: resends cost time, never a step or a tick."""
+    from cosim.transport import parse_endpoint
+    from lossy_udp_proxy import LossyProxy
+    reference = table(run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="zmq",
+                          name="zmq"))
+    server = free_endpoint("udp")
+    controller = subprocess.Popen([sys.executable, "-m", "cosim.cli", "controller", "serve",
+                                   "--endpoint", server], cwd=REPO)
+    proxy = LossyProxy(parse_endpoint(server).port, drop=0.05, seed=11)
+    proxy.start()
+    try:
+        outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="udp",
+                      attach=proxy.endpoint, name="udp-lossy")
+    finally:
+        proxy.stop()
+        controller.wait(10)
+    assert outcome.status == "completed", outcome.reason
+    assert proxy.dropped["request"] > 50 and proxy.dropped["reply"] > 50, proxy.dropped
+    rows = table(outcome)
+    for name, values in reference.items():
+        assert values.tobytes() == rows[name].tobytes(), name
