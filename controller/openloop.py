@@ -31,17 +31,16 @@ class OpenLoop(Controller):
                                         "[[t, value], ...] lists")
         units = params.get("units", {})
         self.outputs = tuple(Signal(name, units.get(name, "")) for name in commands)
-        self._change_ticks, self._values = [], []
-        for name, schedule in commands.items():
-            ticks, values = _schedule(name, schedule, dt)
-            self._change_ticks.append(ticks)
-            self._values.append(values)
+        self._changes: dict[int, list[tuple[int, float]]] = {}  # tick -> [(output, value)]
+        for i, (name, schedule) in enumerate(commands.items()):
+            for tick, value in zip(*_schedule(name, schedule, dt)):
+                self._changes.setdefault(int(tick), []).append((i, float(value)))
         self._y = np.zeros(len(self.outputs))
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
-        for i, (ticks, values) in enumerate(zip(self._change_ticks, self._values)):
-            j = np.searchsorted(ticks, tick, side="right") - 1
-            self._y[i] = values[j] if j >= 0 else 0.0
+        """The commands at ``tick``; ticks must come in order from 0 (a lockstep run)."""
+        for i, value in self._changes.get(tick, ()):
+            self._y[i] = value
         return self._y.copy()
 
 

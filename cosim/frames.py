@@ -25,43 +25,52 @@ class FrameError(RuntimeError):
     """A frame has the wrong size or answers the wrong tick."""
 
 
-class SensorFrame:
+class _Frame:
+    """A reusable little-endian float64 buffer whose first ``n_header`` words are uint64."""
+
+    def __init__(self, n_header: int, n_values: int, kind: str):
+        self.n_header, self.kind = n_header, kind
+        self._buffer = np.zeros(n_header + n_values, dtype="<f8")
+        self._header = self._buffer[:n_header].view("<u8")
+        self.nbytes = self._buffer.nbytes
+
+    def _pack(self, header: tuple[int, ...], values: np.ndarray) -> bytes:
+        self._header[:] = header
+        self._buffer[self.n_header:] = values
+        return self._buffer.tobytes()
+
+    def _unpack(self, payload: bytes) -> tuple[np.ndarray, np.ndarray]:
+        if len(payload) != self.nbytes:
+            raise FrameError(f"malformed {self.kind} frame: {len(payload)} bytes, "
+                             f"expected {self.nbytes}")
+        words = np.frombuffer(payload, dtype="<f8")
+        return words[:self.n_header].view("<u8"), words[self.n_header:]
+
+
+class SensorFrame(_Frame):
     def __init__(self, n_values: int):
-        self.dtype = np.dtype([("tick", "<u8"), ("values", "<f8", (n_values,))])
-        self._buffer = np.zeros(1, dtype=self.dtype)
+        super().__init__(1, n_values, "sensor")
 
     def encode(self, tick: int, values: np.ndarray) -> bytes:
-        self._buffer["tick"] = tick
-        self._buffer["values"] = values
-        return self._buffer.tobytes()
+        return self._pack((tick,), values)
 
     def decode(self, payload: bytes) -> tuple[int, np.ndarray]:
-        record = _record(payload, self.dtype, "sensor")
-        return int(record["tick"]), record["values"].copy()
+        """``(tick, values)``; the values are a read-only view of ``payload``."""
+        header, values = self._unpack(payload)
+        return int(header[0]), values
 
 
-class CommandFrame:
+class CommandFrame(_Frame):
     def __init__(self, n_values: int):
-        self.dtype = np.dtype([("tick", "<u8"), ("compute_ns", "<u8"),
-                               ("values", "<f8", (n_values,))])
-        self._buffer = np.zeros(1, dtype=self.dtype)
+        super().__init__(2, n_values, "command")
 
     def encode(self, tick: int, compute_ns: int, values: np.ndarray) -> bytes:
-        self._buffer["tick"] = tick
-        self._buffer["compute_ns"] = compute_ns
-        self._buffer["values"] = values
-        return self._buffer.tobytes()
+        return self._pack((tick, compute_ns), values)
 
     def decode(self, payload: bytes, expected_tick: int) -> tuple[int, np.ndarray]:
         """``(compute_ns, values)``; FrameError if malformed or not for ``expected_tick``."""
-        record = _record(payload, self.dtype, "command")
-        if int(record["tick"]) != expected_tick:
+        header, values = self._unpack(payload)
+        if int(header[0]) != expected_tick:
             raise FrameError(f"out-of-order command frame: expected tick {expected_tick}, "
-                             f"got tick {int(record['tick'])}")
-        return int(record["compute_ns"]), record["values"].copy()
-
-
-def _record(payload: bytes, dtype: np.dtype, kind: str) -> np.void:
-    if len(payload) != dtype.itemsize:
-        raise FrameError(f"malformed {kind} frame: {len(payload)} bytes, expected {dtype.itemsize}")
-    return np.frombuffer(payload, dtype=dtype)[0]
+                             f"got tick {int(header[0])}")
+        return int(header[1]), values

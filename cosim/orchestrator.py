@@ -136,6 +136,7 @@ class _Lockstep:
         row = np.empty(len(self.columns))  # sensors | commands | diagnostics
         wall_start, next_report = time.perf_counter(), 0.0
         timeout = self.scenario.bus.timeout
+        self.timer.start()
         try:
             for tick in range(self.scenario.n_ticks):
                 sensors = np.concatenate([self.plant.outputs(), self.trajectory.sample()])

@@ -4,7 +4,8 @@ Per tick three durations are kept (nanoseconds): the plant step (set inputs,
 doStep, read outputs), the bus round trip less the controller's own compute
 time, and the controller compute time as the controller measured it. The
 summary gives p50 / p99 / max in microseconds for each, the total real-time
-factor (simulated time over wall time) and a rolling one per simulated second.
+factor (simulated time over the wall time of the tick loop, from ``start``)
+and a rolling one per simulated second.
 """
 
 from __future__ import annotations
@@ -23,6 +24,10 @@ class TickTimer:
         self._tick_end_ns = np.zeros(n_ticks, dtype=np.int64)
         self._start_ns = time.perf_counter_ns()
         self.count = 0
+
+    def start(self) -> None:
+        """Start the clock of the tick loop (the session set-up before it does not count)."""
+        self._start_ns = time.perf_counter_ns()
 
     def record(self, plant_ns: int, round_trip_ns: int, controller_ns: int) -> None:
         """One tick's durations; the bus share is the round trip less the compute time."""

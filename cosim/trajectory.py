@@ -84,6 +84,7 @@ class ReferenceTrajectory:
         self.dt = dt
         self._step_ticks = np.array([round(s.t / dt) for s in steps], dtype=np.int64)
         self._raw = np.array([[s.v_x, s.v_y, s.w_z] for s in steps], dtype=float).reshape(-1, 3)
+        self._step_set = frozenset(int(k) for k in self._step_ticks)
         A, B, C = lag_cascade(tau)
         self._Ad, self._Bd = zero_order_hold(A, B, dt)
         powers = [np.linalg.matrix_power(A, n) for n in range(DERIVATIVES + 1)]
@@ -94,6 +95,7 @@ class ReferenceTrajectory:
     def reset(self) -> None:
         self.tick = 0
         self._x = np.zeros((FILTER_ORDER, len(CHANNELS)))
+        self._u = self.raw(0)[None, :]
 
     def raw(self, tick: int) -> np.ndarray:
         """Raw (unfiltered) values at ``tick``: the last step at or before it, else 0."""
@@ -102,12 +104,12 @@ class ReferenceTrajectory:
 
     def sample(self) -> np.ndarray:
         """Values at the current tick, in ``trajectory_signals()`` order."""
-        u = self.raw(self.tick)
-        values = self._Cx @ self._x + self._Du @ u[None, :]      # (derivative, channel)
+        values = self._Cx @ self._x + self._Du @ self._u      # (derivative, channel)
         return values.T.reshape(-1)
 
     def advance(self) -> None:
         """Move the filter to the next tick (input held over the tick)."""
-        u = self.raw(self.tick)
-        self._x = self._Ad @ self._x + self._Bd @ u[None, :]
+        self._x = self._Ad @ self._x + self._Bd @ self._u
         self.tick += 1
+        if self.tick in self._step_set:
+            self._u = self.raw(self.tick)[None, :]
