@@ -1,0 +1,96 @@
+"""``icr``: the constraint-based ICR reference controller (dissertation Section 5.2.1).
+
+Rover-level PI on the velocity error, then per wheel the velocity demand of a
+rigid body turning about one instantaneous centre of rotation, realized by
+the plant's in-plant servos (wheel-rate PI, steering-angle PD):
+
+    u* = y* + k_P (y* - y) + k_I int(y* - y) dt                      (5.4)
+    v_i* = [u1*, u2*, 0] + [0, 0, u3*] x r_wi|r(q_b)                  (5.3)
+    delta_i = atan(v_iy* / v_ix*),  omega_i = ||v_i*|| / r            (5.1), (5.2)
+
+y = (v_x, v_y, w_z) in the rover frame. The steering angles are kept in the
+sector (-90 deg, 90 deg]: a wheel whose demand points backwards keeps its
+angle and turns its rate negative instead, so the solution is unique. At a
+standstill demand a wheel keeps its last steering angle. Anti-windup: the
+integrator stops integrating a channel while its integral term is at its
+limit (``i_limit``) and the error would push it further.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import kinematics
+from .base import Controller
+from .bb2_geometry import WHEEL_RADIUS
+from .registry import register
+from .signals import Signal
+
+DEFAULT_K_P = (0.1, 0.1, 0.1)      # Table 5.2, k_icr,P
+DEFAULT_K_I = (2.0, 2.0, 2.0)      # Table 5.2, k_icr,I (1/s)
+DEFAULT_I_LIMIT = (0.05, 0.05, 0.05)  # m/s, m/s, rad/s: bound of the integral term (anti-windup)
+STANDSTILL = 1e-9                  # m/s, wheel speed demand below which the angle is held
+
+SENSORS = (Signal("v_r[1]", "m/s"), Signal("v_r[2]", "m/s"), Signal("w_r[3]", "rad/s"),
+           Signal("q_b[1]", "rad"), Signal("q_b[2]", "rad"), Signal("q_b[3]", "rad"),
+           Signal("ref.v_x", "m/s"), Signal("ref.v_y", "m/s"), Signal("ref.w_z", "rad/s"))
+COMMANDS = tuple(Signal(f"omega_cmd[{i}]", "rad/s") for i in range(1, 7)) + \
+    tuple(Signal(f"delta_cmd[{i}]", "rad") for i in range(1, 7))
+TERMS = ("ff", "p", "i")
+CHANNELS = (("v_x", "m/s"), ("v_y", "m/s"), ("w_z", "rad/s"))
+
+
+def wheel_velocity_demands(u: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+    """v_i* (6, 2): horizontal velocity demand of each wheel's steering axis (5.3)."""
+    r = kinematics.contact_positions(q_b)
+    return np.column_stack([u[0] - u[2] * r[:, 1], u[1] + u[2] * r[:, 0]])
+
+
+def steering_and_rates(v: np.ndarray, last_delta: np.ndarray,
+                       radius: float = WHEEL_RADIUS) -> tuple[np.ndarray, np.ndarray]:
+    """delta_i in (-pi/2, pi/2] and signed omega_i for demands ``v`` (6, 2) (5.1), (5.2)."""
+    speed = np.hypot(v[:, 0], v[:, 1])
+    delta = np.arctan2(v[:, 1], v[:, 0])
+    backwards = (delta > np.pi / 2) | (delta <= -np.pi / 2)
+    delta = np.where(delta > np.pi / 2, delta - np.pi, np.where(delta <= -np.pi / 2, delta + np.pi, delta))
+    omega = np.where(backwards, -speed, speed) / radius
+    standing = speed < STANDSTILL
+    return np.where(standing, last_delta, delta), np.where(standing, 0.0, omega)
+
+
+@register("icr")
+class IcrController(Controller):
+    inputs = SENSORS
+    outputs = COMMANDS
+    diagnostics = tuple(Signal(f"icr.{term}.{name}", unit) for term in TERMS
+                        for name, unit in CHANNELS)
+
+    def reset(self, params: Mapping[str, Any], dt: float) -> None:
+        self.dt = dt
+        self.k_p = np.asarray(params.get("k_p", DEFAULT_K_P), dtype=float)
+        self.k_i = np.asarray(params.get("k_i", DEFAULT_K_I), dtype=float)
+        self.i_limit = np.asarray(params.get("i_limit", DEFAULT_I_LIMIT), dtype=float)
+        self.integral = np.zeros(3)          # int (y* - y) dt
+        self.delta = np.zeros(6)
+        self._terms = np.zeros(9)
+
+    def step(self, tick: int, u: np.ndarray) -> np.ndarray:
+        y, q_b, y_ref = u[0:3], u[3:6], u[6:9]
+        error = y_ref - y
+        self._integrate(error)
+        p_term, i_term = self.k_p * error, self.k_i * self.integral
+        command = y_ref + p_term + i_term                                   # (5.4)
+        self._terms = np.concatenate([y_ref, p_term, i_term])
+        self.delta, omega = steering_and_rates(wheel_velocity_demands(command, q_b), self.delta)
+        return np.concatenate([omega, self.delta])
+
+    def _integrate(self, error: np.ndarray) -> None:
+        """Euler integral of the error, held where the integral term is at +-i_limit."""
+        candidate = self.integral + error * self.dt
+        limit = self.i_limit / np.where(self.k_i != 0, np.abs(self.k_i), np.inf)
+        self.integral = np.clip(candidate, -limit, limit)
+
+    def diagnostic_values(self) -> np.ndarray:
+        return self._terms.copy()
