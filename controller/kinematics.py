@@ -15,6 +15,8 @@ in the rover frame.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .bb2_geometry import (BOGIE_AXES, BOGIE_PIVOTS, LEG_LENGTH, N_WHEELS, STEERING_JOINTS,
@@ -23,6 +25,7 @@ from .bb2_geometry import (BOGIE_AXES, BOGIE_PIVOTS, LEG_LENGTH, N_WHEELS, STEER
 _LEG = STEERING_JOINTS + np.array([0.0, 0.0, -LEG_LENGTH])   # pivot -> contact at q_b = 0
 _AXES = BOGIE_AXES[WHEEL_BOGIE]                                # (6, 3) axis of each wheel's bogie
 _PIVOTS = BOGIE_PIVOTS[WHEEL_BOGIE]
+_WHEELS = np.arange(N_WHEELS)
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -35,6 +38,17 @@ def skew(v: np.ndarray) -> np.ndarray:
     return S
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (np.cross costs ~15 us on (6, 3) arrays; this ~2 us)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+_K = skew(_AXES)        # Rodrigues' constant parts for the fixed bogie axes
+_KK = _K @ _K
+
+
 def axis_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """Rotation matrices about unit ``axes`` (n, 3) by ``angles`` (n,) (Rodrigues)."""
     K = skew(axes)
@@ -42,41 +56,93 @@ def axis_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * K + (1 - c) * (K @ K)
 
 
+class RoverKinematics:
+    """All Section 3.2 quantities at one bogie configuration, each computed once.
+
+    Build one per tick (``RoverKinematics(q_b)``) and share it between the
+    normal force estimate, the rover level and the allocation.
+    """
+
+    def __init__(self, q_b: np.ndarray):
+        self.q_b = np.asarray(q_b, dtype=float)
+
+    @functools.cached_property
+    def bogie_rotations(self) -> np.ndarray:
+        """^rR_si(q_b) (6, 3, 3): orientation of each steering frame in the rover frame."""
+        angle = self.q_b[WHEEL_BOGIE]
+        s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+        return np.eye(3) + s * _K + (1 - c) * _KK
+
+    @functools.cached_property
+    def contact_positions(self) -> np.ndarray:
+        """r_ci|r(q_b) (6, 3) in the rover frame, the translation of ^rT_ci (3.2)."""
+        return _PIVOTS + np.einsum("nij,nj->ni", self.bogie_rotations, _LEG)
+
+    @functools.cached_property
+    def relative_jacobians(self) -> np.ndarray:
+        """J_i,rel(q_b) (6, 3, 3): v_ci|r = J_i,rel qd_b (3.3); column j is a_j x (r_ci - p_j)
+        for the wheel's own bogie j, zero otherwise."""
+        J = np.zeros((N_WHEELS, 3, 3))
+        J[_WHEELS, :, WHEEL_BOGIE] = cross(_AXES, self.contact_positions - _PIVOTS)
+        return J
+
+    @functools.cached_property
+    def absolute_jacobians(self) -> np.ndarray:
+        """J_i,abs(q_b) = [I, -S(r_ci|r), J_i,rel] (6, 3, 9): ^rv_ci|0 = J_i,abs qd (3.4)."""
+        J = np.empty((N_WHEELS, 3, 9))
+        J[:, :, 0:3] = np.eye(3)
+        J[:, :, 3:6] = -skew(self.contact_positions)
+        J[:, :, 6:9] = self.relative_jacobians
+        return J
+
+    @functools.cached_property
+    def contact_jacobians(self) -> np.ndarray:
+        """J_ci(q_b) = ^siR_r J_i,abs (6, 3, 9): contact velocity in the non-steered s-frame (3.5)."""
+        return np.matmul(self.bogie_rotations.transpose(0, 2, 1), self.absolute_jacobians)
+
+    @functools.cached_property
+    def force_map(self) -> np.ndarray:
+        """J^T(q_b) (9, 18): [F_r; T_r; tau_qb] = J^T ^sF_c, stacked s-frame forces (3.7), (3.8)."""
+        return self.contact_jacobians.reshape(3 * N_WHEELS, 9).T
+
+    @property
+    def rover_force_map(self) -> np.ndarray:
+        """J_F^T(q_b) (6, 18): the rover force and torque rows of (3.8), i.e. (3.9)."""
+        return self.force_map[:6]
+
+    def contact_velocities(self, qd: np.ndarray) -> np.ndarray:
+        """^siv_ci|0 (6, 3) for qd = [v_r, w_r, qd_b] (3.5)."""
+        return self.contact_jacobians @ np.asarray(qd, dtype=float)
+
+
 def bogie_rotations(q_b: np.ndarray) -> np.ndarray:
-    """^rR_si(q_b) (6, 3, 3): orientation of each steering frame in the rover frame."""
-    return axis_rotations(_AXES, np.asarray(q_b, dtype=float)[WHEEL_BOGIE])
+    """^rR_si(q_b) (6, 3, 3); see ``RoverKinematics``."""
+    return RoverKinematics(q_b).bogie_rotations
 
 
 def contact_positions(q_b: np.ndarray) -> np.ndarray:
-    """r_ci|r(q_b) (6, 3) in the rover frame, the translation of ^rT_ci (3.2)."""
-    return _PIVOTS + np.einsum("nij,nj->ni", bogie_rotations(q_b), _LEG)
+    """r_ci|r(q_b) (6, 3) (3.2); see ``RoverKinematics``."""
+    return RoverKinematics(q_b).contact_positions
 
 
 def relative_jacobians(q_b: np.ndarray) -> np.ndarray:
-    """J_i,rel(q_b) (6, 3, 3): v_ci|r = J_i,rel qd_b (3.3); column j is a_j x (r_ci - p_j) for
-    the wheel's own bogie j, zero otherwise."""
-    J = np.zeros((N_WHEELS, 3, 3))
-    J[np.arange(N_WHEELS), :, WHEEL_BOGIE] = np.cross(_AXES, contact_positions(q_b) - _PIVOTS)
-    return J
+    """J_i,rel(q_b) (6, 3, 3) (3.3); see ``RoverKinematics``."""
+    return RoverKinematics(q_b).relative_jacobians
 
 
 def absolute_jacobians(q_b: np.ndarray) -> np.ndarray:
-    """J_i,abs(q_b) = [I, -S(r_ci|r), J_i,rel] (6, 3, 9): ^rv_ci|0 = J_i,abs qd (3.4)."""
-    J = np.empty((N_WHEELS, 3, 9))
-    J[:, :, 0:3] = np.eye(3)
-    J[:, :, 3:6] = -skew(contact_positions(q_b))
-    J[:, :, 6:9] = relative_jacobians(q_b)
-    return J
+    """J_i,abs(q_b) (6, 3, 9) (3.4); see ``RoverKinematics``."""
+    return RoverKinematics(q_b).absolute_jacobians
 
 
 def contact_jacobians(q_b: np.ndarray) -> np.ndarray:
-    """J_ci(q_b) = ^siR_r J_i,abs (6, 3, 9): contact velocity in the non-steered s-frame (3.5)."""
-    return np.einsum("nji,njk->nik", bogie_rotations(q_b), absolute_jacobians(q_b))
+    """J_ci(q_b) (6, 3, 9) (3.5); see ``RoverKinematics``."""
+    return RoverKinematics(q_b).contact_jacobians
 
 
 def contact_velocities(q_b: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """^siv_ci|0 (6, 3) for qd = [v_r, w_r, qd_b] (3.5)."""
-    return contact_jacobians(q_b) @ np.asarray(qd, dtype=float)
+    return RoverKinematics(q_b).contact_velocities(qd)
 
 
 def steering_rotations(q_s: np.ndarray) -> np.ndarray:
@@ -93,10 +159,10 @@ def contact_frame_velocities(q_b: np.ndarray, q_s: np.ndarray, qd: np.ndarray) -
 
 
 def force_map(q_b: np.ndarray) -> np.ndarray:
-    """J^T(q_b) (9, 18): [F_r; T_r; tau_qb] = J^T ^sF_c for the stacked s-frame forces (3.7), (3.8)."""
-    return contact_jacobians(q_b).reshape(3 * N_WHEELS, 9).T
+    """J^T(q_b) (9, 18) (3.7), (3.8); see ``RoverKinematics``."""
+    return RoverKinematics(q_b).force_map
 
 
 def rover_force_map(q_b: np.ndarray) -> np.ndarray:
-    """J_F^T(q_b) (6, 18): the rover force and torque rows of (3.8), i.e. (3.9)."""
-    return force_map(q_b)[:6]
+    """J_F^T(q_b) (6, 18) (3.9); see ``RoverKinematics``."""
+    return RoverKinematics(q_b).rover_force_map

@@ -1,0 +1,1 @@
+"""Code generators: sympy derivations written out as plain numpy modules (committed output)."""

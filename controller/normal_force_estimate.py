@@ -1,0 +1,95 @@
+"""Quasi-static estimate of the wheel normal forces (dissertation Section 3.7.2, (3.70)-(3.76)).
+
+The rover is taken to stand still in its measured configuration (RPY angles
+``theta_r`` (3.10), ``^0R_r = Rz(psi) Ry(theta) Rx(phi)`` (2.14), bogie angles ``q_b``);
+only forces along the gravity direction are considered. Unknowns, all scalars
+along ``e_z0`` (up): the three bogie forces ``F_g,bj`` acting at the bogie frame
+origins ``r_bj|r`` and the six contact forces ``F_g,ci``. Nine linear equations:
+
+* (3.70) ``sum_j F_g,bj = g m_r``
+* (3.71) ``F_g,bj - F_g,cj1 - F_g,cj2 = 0``, j = 1..3
+* (3.73) ``[1 0 0; 0 1 0] ^0R_r sum_j (r_bj|r x ^re_z0) F_g,bj = 0`` (torque about the CoG,
+  0-frame x and y; the weight acts at the CoG = rover frame origin)
+* (3.74) ``a_j . sum_k (r_cjk|bj x ^re_z0) F_g,cjk = 0``, j = 1..3 (frictionless bogie joints,
+  ``a_j`` the joint axis = bogie z axis); with ``a . (r x e) = e . (a x r)`` the
+  coefficients are ``e_z0 . J_i,rel`` (3.3).
+
+The normal force along the contact normal (the s_i z axis, zero contact angle)
+is ``F_N,i = cos(beta_i) F_g,ci = <e_z0, e_zci> F_g,ci`` (3.76).
+
+The split is statically determinate and fixed by *where the bogie loads are
+taken to act*: (3.73) balances the bogie forces at their frame origins, i.e. it
+neglects the moments a revolute bogie joint transmits perpendicular to its
+axis. With this project's pivots (``bb2_geometry.BOGIE_PIVOTS``, scaled
+estimates) the level-ground split at q_b = 0 is 152.3 N front and middle,
+185.9 N rear (the rear pivot is 0.09 m ahead of the rear axle) -- not the
+minimum-norm split 158.8 / 163.3 / 168.4 N that gives the soil heights (4.34),
+and not the full rigid-body statics 160.4 / 160.4 / 169.8 N. ``bogie_points``
+lets a caller place the bogie loads elsewhere on the joint axes.
+
+Frames: rover frame (x forward, y left, z up) at the CoG; SI units.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .bb2_geometry import BOGIE_PIVOTS, N_WHEELS, ROVER_MASS, WHEEL_BOGIE
+from .kinematics import bogie_rotations, relative_jacobians
+from .rover_level import G, rpy_matrix
+
+_WHEELS = np.arange(N_WHEELS)
+
+
+def _constant_rows() -> np.ndarray:
+    """Rows (3.70) and (3.71) of the 9 x 9 matrix; unknowns [F_g,b1..3, F_g,c1..6]."""
+    A = np.zeros((9, 9))
+    A[0, 0:3] = 1.0                              # (3.70)
+    A[1 + np.arange(3), np.arange(3)] = 1.0      # (3.71)
+    A[1 + WHEEL_BOGIE, 3 + _WHEELS] = -1.0
+    return A
+
+
+_A_CONST = _constant_rows()
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for a (n, 3), b (3,) (np.cross costs ~30 us per call here)."""
+    return np.stack([a[:, 1] * b[2] - a[:, 2] * b[1],
+                     a[:, 2] * b[0] - a[:, 0] * b[2],
+                     a[:, 0] * b[1] - a[:, 1] * b[0]], axis=1)
+
+
+def balance_equations(R_0r: np.ndarray, q_b: np.ndarray, mass: float = ROVER_MASS, g: float = G,
+                      bogie_points: np.ndarray = BOGIE_PIVOTS) -> tuple[np.ndarray, np.ndarray]:
+    """A (9, 9), b (9,) of (3.70), (3.71), (3.73), (3.74) for A x = b, x = [F_g,b (3), F_g,c (6)]
+    (N, positive up). R_0r = ^0R_r (2.14); bogie_points (3, 3) r_bj|r (m, rover frame)."""
+    e = R_0r[2]                                                  # ^re_z0 = ^rR_0 [0 0 1]' (3.72)
+    A = _A_CONST.copy()
+    A[4:6, 0:3] = R_0r[:2] @ _cross(np.asarray(bogie_points, dtype=float), e).T   # (3.73)
+    own = relative_jacobians(q_b)[_WHEELS, :, WHEEL_BOGIE]      # (6, 3): a_j x (r_ci - p_j)
+    A[6 + WHEEL_BOGIE, 3 + _WHEELS] = own @ e                   # (3.74)
+    b = np.zeros(9)
+    b[0] = mass * g
+    return A, b
+
+
+def gravity_direction_forces(theta_r, q_b, mass: float = ROVER_MASS, g: float = G,
+                             bogie_points: np.ndarray = BOGIE_PIVOTS) -> tuple[np.ndarray, np.ndarray]:
+    """(F_g,b (3,), F_g,c (6,)) in N along e_z0 (up), the solution of (3.70)-(3.74)."""
+    x = np.linalg.solve(*balance_equations(rpy_matrix(theta_r), q_b, mass, g, bogie_points))
+    return x[:3], x[3:]
+
+
+def estimate_normal_forces(theta_r, q_b, mass: float = ROVER_MASS, g: float = G,
+                           bogie_points: np.ndarray = BOGIE_PIVOTS) -> np.ndarray:
+    """F_N,i,quasiStatic = cos(beta_i) F_g,ci (6,) in N (3.76), wheel order 1 LF .. 6 RF.
+
+    theta_r = [phi, theta, psi] (rad, (3.10)); q_b (3,) rad; cos(beta_i) = ^re_z0 . (s_i z axis).
+    One 9 x 9 ``np.linalg.solve`` per call.
+    """
+    q_b = np.asarray(q_b, dtype=float)
+    R_0r = rpy_matrix(np.asarray(theta_r, dtype=float))
+    x = np.linalg.solve(*balance_equations(R_0r, q_b, mass, g, bogie_points))
+    cos_beta = bogie_rotations(q_b)[:, :, 2] @ R_0r[2]          # <e_z0, e_zci> in the rover frame
+    return cos_beta * x[3:]
