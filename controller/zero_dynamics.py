@@ -42,10 +42,8 @@ are found by scanning in 0.5 deg steps and bisecting the first sign change to
 
 from __future__ import annotations
 
-import argparse
 import copy
 import dataclasses
-import json
 import math
 
 import numpy as np
@@ -286,16 +284,3 @@ def format_report(result: dict) -> str:
             lines.append(f"{name:>12} {fmt(lim['negative']):>12} {fmt(lim['positive']):>12} "
                          f"{refs.get(name, 'stable +-90'):>14}")
     return "\n".join(lines)
-
-
-def main(argv=None) -> int:
-    """``analyze zero-dynamics [--ks K] [--kd D] [--soil fixed|equilibrium] [--json]``."""
-    parser = argparse.ArgumentParser(description="Linearized zero dynamics of the ATC2 rover level (4.36)-(4.39).")
-    parser.add_argument("--ks", type=float, default=1e5, help="normal stiffness per wheel, N/m")
-    parser.add_argument("--kd", type=float, default=None, help="normal damping, N s/m (default 2 sqrt(ks m))")
-    parser.add_argument("--soil", choices=("fixed", "equilibrium"), default="fixed")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON")
-    args = parser.parse_args(argv)
-    result = analyze(k_s=args.ks, k_d=args.kd, soil=args.soil)
-    print(json.dumps(result, indent=2) if args.json else format_report(result))
-    return 0

@@ -73,6 +73,14 @@ def _serve(args: argparse.Namespace) -> int:
         return serve(channel, ControllerSession(serves=args.controller))
 
 
+def _zero_dynamics(args: argparse.Namespace) -> int:
+    import json
+    from controller.zero_dynamics import analyze, format_report
+    result = analyze(k_s=args.ks, k_d=args.kd, soil=args.soil)
+    print(json.dumps(result, indent=2) if args.json else format_report(result))
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     from fmus.build import BUILD_DIR, MODELICA_DIR
     parser = argparse.ArgumentParser(prog="rover-cosim", description=__doc__.splitlines()[0])
@@ -103,6 +111,17 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a scenario field, e.g. plant.parameters.k_s=2e5")
     run.add_argument("--realtime", action="store_true", help="pace to the wall clock")
     run.set_defaults(run=_run)
+    analyze = sub.add_parser("analyze", help="analyses of the controller design")
+    asub = analyze.add_subparsers(dest="analysis", required=True)
+    zero = asub.add_parser("zero-dynamics", help="linearized zero dynamics (4.27)-(4.39): "
+                           "eigenvalues at q_b = 0 and stability ranges")
+    zero.add_argument("--ks", type=float, default=1e5, help="normal stiffness per wheel, N/m")
+    zero.add_argument("--kd", type=float, default=None,
+                      help="normal damping per wheel, N s/m (default 2*sqrt(ks*m))")
+    zero.add_argument("--soil", choices=("fixed", "equilibrium"), default="fixed",
+                      help="hold the soil heights at the q_b = 0 equilibrium, or re-solve them")
+    zero.add_argument("--json", action="store_true", help="print the result as JSON")
+    zero.set_defaults(run=_zero_dynamics)
     controller = sub.add_parser("controller", help="controller process commands")
     csub = controller.add_subparsers(dest="controller_command", required=True)
     serve = csub.add_parser("serve", help="answer one lockstep session on an endpoint")

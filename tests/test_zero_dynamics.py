@@ -136,3 +136,15 @@ def test_one_bogie_at_a_time_does_not_destabilize(j):
     left half plane (checked every 2 deg up to 88 deg)."""
     for deg in np.arange(-88.0, 88.1, 2.0):
         assert zd.stability_margin(MODEL, np.eye(3)[j] * math.radians(deg), z_g_fixed=Z_G0) < 0
+
+
+def test_cli_prints_the_eigenvalues_as_json():
+    """``rover-cosim analyze zero-dynamics --json``: (4.38) to 4 decimals through the CLI."""
+    import json
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "cosim.cli", "analyze", "zero-dynamics", "--json"],
+                         capture_output=True, text=True, check=True).stdout
+    real = sorted(json.loads(out)["eigenvalues_real"], reverse=True)
+    expected = [0, -16.5295, -16.5646, -16.7076, -294.7720, -347.7298, -363.9478]
+    assert max(abs(a - b) for a, b in zip(real, expected)) < 5e-5
