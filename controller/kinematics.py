@@ -59,7 +59,7 @@ def axis_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
 class RoverKinematics:
     """All Section 3.2 quantities at one bogie configuration, each computed once.
 
-    Build one per tick (``RoverKinematics(q_b)``) and share it between the
+    Build one per tick (or use ``at(q_b)``) and share it between the
     normal force estimate, the rover level and the allocation.
     """
 
@@ -115,34 +115,51 @@ class RoverKinematics:
         return self.contact_jacobians @ np.asarray(qd, dtype=float)
 
 
+_last: RoverKinematics | None = None
+
+
+def at(q_b: np.ndarray) -> RoverKinematics:
+    """The ``RoverKinematics`` of ``q_b``, reused while the same q_b is asked for again.
+
+    Within one controller tick the normal force estimate, the rover level and
+    the allocation all ask for the same configuration; the functions below go
+    through this one-entry cache, so each quantity is computed once per tick.
+    """
+    global _last
+    q_b = np.asarray(q_b, dtype=float)
+    if _last is None or not np.array_equal(_last.q_b, q_b):
+        _last = RoverKinematics(q_b.copy())
+    return _last
+
+
 def bogie_rotations(q_b: np.ndarray) -> np.ndarray:
     """^rR_si(q_b) (6, 3, 3); see ``RoverKinematics``."""
-    return RoverKinematics(q_b).bogie_rotations
+    return at(q_b).bogie_rotations
 
 
 def contact_positions(q_b: np.ndarray) -> np.ndarray:
     """r_ci|r(q_b) (6, 3) (3.2); see ``RoverKinematics``."""
-    return RoverKinematics(q_b).contact_positions
+    return at(q_b).contact_positions
 
 
 def relative_jacobians(q_b: np.ndarray) -> np.ndarray:
     """J_i,rel(q_b) (6, 3, 3) (3.3); see ``RoverKinematics``."""
-    return RoverKinematics(q_b).relative_jacobians
+    return at(q_b).relative_jacobians
 
 
 def absolute_jacobians(q_b: np.ndarray) -> np.ndarray:
     """J_i,abs(q_b) (6, 3, 9) (3.4); see ``RoverKinematics``."""
-    return RoverKinematics(q_b).absolute_jacobians
+    return at(q_b).absolute_jacobians
 
 
 def contact_jacobians(q_b: np.ndarray) -> np.ndarray:
     """J_ci(q_b) (6, 3, 9) (3.5); see ``RoverKinematics``."""
-    return RoverKinematics(q_b).contact_jacobians
+    return at(q_b).contact_jacobians
 
 
 def contact_velocities(q_b: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """^siv_ci|0 (6, 3) for qd = [v_r, w_r, qd_b] (3.5)."""
-    return RoverKinematics(q_b).contact_velocities(qd)
+    return at(q_b).contact_velocities(qd)
 
 
 def steering_rotations(q_s: np.ndarray) -> np.ndarray:
@@ -160,9 +177,9 @@ def contact_frame_velocities(q_b: np.ndarray, q_s: np.ndarray, qd: np.ndarray) -
 
 def force_map(q_b: np.ndarray) -> np.ndarray:
     """J^T(q_b) (9, 18) (3.7), (3.8); see ``RoverKinematics``."""
-    return RoverKinematics(q_b).force_map
+    return at(q_b).force_map
 
 
 def rover_force_map(q_b: np.ndarray) -> np.ndarray:
     """J_F^T(q_b) (6, 18) (3.9); see ``RoverKinematics``."""
-    return RoverKinematics(q_b).rover_force_map
+    return at(q_b).rover_force_map
