@@ -37,7 +37,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 MODELICA_DIR = PACKAGE_DIR / "modelica"
 BUILD_DIR = PACKAGE_DIR / "build"
 RUNTIME_C = PACKAGE_DIR / "runtime" / "cosim_runtime.c"
-MODELS = ("SingleWheelRig",)
+MODELS = ("SingleWheelRig", "RoverPlant")
 """The plant models of this project, built by ``rover-cosim build-fmu`` without arguments."""
 
 # rumoca entry points that the runtime replaces or calls under a new name.

@@ -11,3 +11,9 @@ from fmus.build import build_fmu
 def single_wheel_rig_fmu():
     """Path of fmus/build/SingleWheelRig.fmu, built from fmus/modelica if stale."""
     return build_fmu("SingleWheelRig")
+
+
+@pytest.fixture(scope="session")
+def rover_plant_fmu():
+    """Path of fmus/build/RoverPlant.fmu, built from fmus/modelica if stale."""
+    return build_fmu("RoverPlant")

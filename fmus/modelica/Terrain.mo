@@ -58,4 +58,16 @@ package Terrain
       + (tan(alpha_2) - tan(alpha_1))*smoothRamp(x - x_kink2, w_kink);
   end height;
 
+  function seededUniform
+    "Deterministic pseudo-random number in [0, 1) from a seed and an index: frac(43758.5453*sin(12.9898*seed + 78.233*index)); the seeds of the terrain unevenness"
+    input Real random_seed(unit="1") "Seed (an integer value)";
+    input Real random_index(unit="1") "Index of the number drawn (an integer value)";
+    output Real uniform(unit="1") "Number in [0, 1)";
+  protected
+    Real scaled(unit="1") "43758.5453*sin(12.9898*seed + 78.233*index)";
+  algorithm
+    scaled := 43758.5453*sin(12.9898*random_seed + 78.233*random_index);
+    uniform := scaled - floor(scaled);
+  end seededUniform;
+
 end Terrain;

@@ -1,0 +1,171 @@
+"""Per-step cost and real-time factor of RoverPlant.fmu, beside SingleWheelRig and an empty loop.
+
+Each measured step sets all 24 inputs, calls ``fmi2DoStep`` for one 1 ms
+communication step and reads all 108 outputs, as the orchestrator does every
+tick. The run drives the rover with the in-plant servos at 0.24 rad/s from
+rest on the level part of the 0-to-10 deg kink terrain of Section 5.2 (kink
+at x = -1 m); during the 200 s of the real-time-factor run the front wheels
+reach the kink, where the rover stalls (climbing 10 deg takes 3.4 cm/s of
+slip with the tanh friction of (3.85), more than 0.24 rad/s gives). The empty
+loop and the SingleWheelRig rig run are measured in the same process right
+before (these machines are shared and noisy; compare ratios).
+
+Sub-steps: the FMU's default ``cosim.substep`` of 0.25 ms (four RK4 sub-steps,
+17 derivative evaluations per 1 ms step) and 0.5 ms (two sub-steps, 9
+evaluations). The fastest modes of the plant are the contact-damped bogie
+and body modes, real eigenvalues down to about -1600 1/s (finite-difference
+Jacobian at rest); RK4 is stable for h*|lambda| < 2.78, so both are stable
+(0.4 and 0.8). For accuracy the benchmark also drives 15 s over the kink at
+each sub-step and prints the largest deviation from a 62.5 us run.
+
+Usage: ``python benchmarks/bench_rover_plant.py [--ticks N] [--rtf-seconds S] [--json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from cosim import rover_signals  # noqa: E402
+from cosim.plant import FmuPlant  # noqa: E402
+from cosim.rover_start import equilibrium_parameters  # noqa: E402
+from cosim.single_wheel_rig import RIG_PARAMETERS  # noqa: E402
+from fmus.build import build_fmu  # noqa: E402
+
+SUBSTEPS = (2.5e-4, 5e-4)
+WHEEL_RATE = 0.24   # rad/s, 0.03 m/s with r = 0.125 m
+
+
+def drive_parameters(fmu: Path, substep: float, x: float = -2.6) -> dict[str, float]:
+    """At rest on the level part of the kink terrain (kink at x = -1 m), servos on."""
+    start = equilibrium_parameters(fmu, x=x, parameters={"terrain": 1})
+    return start | {"drive_mode": 1, "steer_mode": 1, "cosim.substep": substep}
+
+
+def drive_inputs() -> list[float]:
+    """All 24 inputs (signal table order): torques 0, wheel rates WHEEL_RATE, steering 0."""
+    values = []
+    for signal in rover_signals.INPUTS:
+        values += [WHEEL_RATE if signal.name == "omega_cmd" else 0.0] * signal.size
+    return values
+
+
+def empty_loop_ns(n: int) -> np.ndarray:
+    """Duration (ns) of each iteration of a loop that only reads the clock."""
+    clock = time.perf_counter_ns
+    samples = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        start = clock()
+        samples[i] = clock() - start
+    return samples
+
+
+def rig_step_ns(fmu: Path, n: int) -> np.ndarray:
+    """SingleWheelRig per-step cost on its own run (3 inputs, 12 outputs)."""
+    clock = time.perf_counter_ns
+    samples = np.empty(n, dtype=np.int64)
+    with FmuPlant(fmu, 1e-3, RIG_PARAMETERS) as plant:
+        for tick in range(n):
+            inputs = [0.0, 0.5 if tick >= 2000 else 0.0, 10.0]
+            start = clock()
+            plant.set_inputs(inputs)
+            plant.step(tick)
+            plant.outputs()
+            samples[tick] = clock() - start
+    return samples
+
+
+def rover_step_ns(fmu: Path, n: int, substep: float) -> np.ndarray:
+    """RoverPlant per-step cost: set 24 inputs, doStep 1 ms, read 108 outputs."""
+    clock = time.perf_counter_ns
+    samples = np.empty(n, dtype=np.int64)
+    inputs = drive_inputs()
+    with FmuPlant(fmu, 1e-3, drive_parameters(fmu, substep)) as plant:
+        for tick in range(n):
+            start = clock()
+            plant.set_inputs(inputs)
+            plant.step(tick)
+            plant.outputs()
+            samples[tick] = clock() - start
+    return samples
+
+
+def real_time_factor(fmu: Path, seconds: float, substep: float) -> dict[str, float]:
+    """Simulated over wall-clock time for ``seconds`` of constant inputs (whole loop timed)."""
+    inputs = drive_inputs()
+    n = int(round(seconds * 1e3))
+    with FmuPlant(fmu, 1e-3, drive_parameters(fmu, substep)) as plant:
+        x_index = plant.output_names.index("r_0[1]")
+        start = time.perf_counter()
+        for tick in range(n):
+            plant.set_inputs(inputs)
+            plant.step(tick)
+            out = plant.outputs()
+        wall = time.perf_counter() - start
+    return {"seconds": seconds, "wall_s": wall, "rtf": seconds / wall, "x_end_m": float(out[x_index])}
+
+
+def substep_error(fmu: Path, substep: float, seconds: float = 15.0) -> dict[str, float]:
+    """Largest deviation of the driving run at ``substep`` from the same run at a 62.5 us
+    sub-step: rover position (m) and normal forces (N), sampled every 1 ms. The run
+    starts 0.9 m before the kink, so the front wheels climb it after about 7 s."""
+    runs = []
+    for h in (substep, 6.25e-5):
+        parameters = drive_parameters(fmu, h, x=-1.9)
+        with FmuPlant(fmu, 1e-3, parameters) as plant:
+            plant.set_inputs(drive_inputs())
+            names = ["r_0[1]", "r_0[2]", "r_0[3]"] + [f"F_c_N[{i}]" for i in range(1, 7)]
+            samples = []
+            for tick in range(int(seconds * 1e3)):
+                plant.step(tick)
+                samples.append(plant.get(names))
+            runs.append(np.array(samples))
+    difference = np.abs(runs[0] - runs[1])
+    return {"position_m": float(difference[:, :3].max()), "normal_force_N": float(difference[:, 3:].max())}
+
+
+def summary(samples: np.ndarray) -> dict[str, float]:
+    return {"median_us": float(np.median(samples)) / 1e3,
+            "p99_us": float(np.percentile(samples, 99)) / 1e3}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=20_000, help="steps to time (1 ms each)")
+    parser.add_argument("--rtf-seconds", type=float, default=200.0, help="simulated time of the RTF run")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    rover, rig = build_fmu("RoverPlant"), build_fmu("SingleWheelRig")
+    result = {"ticks": args.ticks, "empty_loop": summary(empty_loop_ns(args.ticks)),
+              "single_wheel_rig_step": summary(rig_step_ns(rig, args.ticks)), "rover_plant": {}}
+    for h in SUBSTEPS:
+        result["rover_plant"][f"{h:g}"] = {
+            "step": summary(rover_step_ns(rover, args.ticks, h)),
+            "real_time": real_time_factor(rover, args.rtf_seconds, h),
+            "substep_error": substep_error(rover, h)}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    e, r = result["empty_loop"], result["single_wheel_rig_step"]
+    print(f"Per-step cost over {args.ticks} ticks (1 ms each, all inputs set, all outputs read)")
+    print(f"  empty loop          : median {e['median_us']:8.3f} us   p99 {e['p99_us']:8.3f} us")
+    print(f"  SingleWheelRig      : median {r['median_us']:8.3f} us   p99 {r['p99_us']:8.3f} us")
+    for h, res in result["rover_plant"].items():
+        s, t = res["step"], res["real_time"]
+        print(f"  RoverPlant, {float(h) * 1e3:.3g} ms sub-step: median {s['median_us']:8.3f} us   "
+              f"p99 {s['p99_us']:8.3f} us   RTF over {t['seconds']:g} s: {t['rtf']:.1f}x "
+              f"(x {t['x_end_m']:+.3f} m at the end)")
+        print(f"      deviation from a 62.5 us sub-step over the kink: "
+              f"{res['substep_error']['position_m']:.1e} m, {res['substep_error']['normal_force_N']:.1e} N")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

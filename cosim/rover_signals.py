@@ -1,0 +1,94 @@
+"""The signal table of the RoverPlant FMU: every input and output port, with unit and frame.
+
+This is the one place that names the plant's ports for code: the controllers
+and the orchestrator import it, and ``tests/test_rover_plant.py`` asserts that
+``fmus/build/RoverPlant.fmu`` has exactly these inputs and outputs, in this
+order, with these units.
+
+Frames (dissertation Sec. 3.1-3.2): ``0`` inertial (z up against gravity);
+``r`` rover frame at the composite CoG (x forward, y left, z up); ``s_i`` the
+non-steered steering frame of wheel i (rover orientation carried by its
+bogie); ``c_i`` the contact frame of wheel i (z along the terrain normal, x
+along the wheel heading in the tangent plane); ``joint`` for a joint
+coordinate. Wheels are numbered as in (3.2): 1 left front, 2 left middle,
+3 left rear, 4 right rear, 5 right middle, 6 right front; bogies 1 left,
+2 rear, 3 right. Array signals are ports ``name[1]`` .. ``name[size]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class Signal:
+    name: str
+    size: int
+    unit: str          # as in the FMU's modelDescription (FMI unit syntax)
+    frame: str
+    kind: str          # "command", "sensor" or "truth" (ground truth, not measurable)
+    description: str
+
+    def ports(self) -> tuple[str, ...]:
+        return tuple(f"{self.name}[{k}]" for k in range(1, self.size + 1))
+
+
+INPUTS = (
+    Signal("T_drive_cmd", 6, "N.m", "joint", "command",
+           "Drive torque command per wheel (drive_mode = 0), positive drives forward"),
+    Signal("T_steer_cmd", 6, "N.m", "joint", "command",
+           "Steering torque command per wheel (steer_mode = 0), about z_si"),
+    Signal("omega_cmd", 6, "rad/s", "joint", "command",
+           "Wheel rate command for the in-plant PI servo (drive_mode = 1)"),
+    Signal("delta_cmd", 6, "rad", "joint", "command",
+           "Steering angle command for the in-plant PD servo (steer_mode = 1)"),
+)
+
+OUTPUTS = (
+    Signal("r_0", 3, "m", "0", "truth", "Position r_{r|0} of the rover frame origin"),
+    Signal("rpy", 3, "rad", "0", "sensor", "Roll, pitch, yaw: 0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)"),
+    Signal("v_r", 3, "m/s", "r", "sensor", "Velocity rv_{r|0} of the rover frame origin"),
+    Signal("w_r", 3, "rad/s", "r", "sensor", "Angular rate rw_{r|0} of the rover"),
+    Signal("q_b", 3, "rad", "joint", "sensor", "Bogie angles (left, rear, right) about z_bj"),
+    Signal("qd_b", 3, "rad/s", "joint", "sensor", "Bogie rates"),
+    Signal("delta", 6, "rad", "joint", "sensor", "Steering angles about z_si"),
+    Signal("delta_dot", 6, "rad/s", "joint", "sensor", "Steering rates"),
+    Signal("omega", 6, "rad/s", "joint", "sensor", "Wheel rates about the drive axes, positive drives forward"),
+    Signal("T_drive", 6, "N.m", "joint", "sensor", "Actual drive torques, after the rate-dependent limit"),
+    Signal("T_steer", 6, "N.m", "joint", "sensor", "Actual steering torques, after the rate-dependent limit"),
+    Signal("F_c_x", 6, "N", "c_i", "truth", "Contact force along the wheel heading in the tangent plane (3.85)"),
+    Signal("F_c_y", 6, "N", "c_i", "truth", "Lateral contact force in the tangent plane (3.86)"),
+    Signal("F_c_N", 6, "N", "c_i", "truth", "Normal contact force along the terrain normal (3.69)"),
+    Signal("F_s_x", 6, "N", "s_i", "truth", "Contact force along x_si (3.7)"),
+    Signal("F_s_y", 6, "N", "s_i", "truth", "Contact force along y_si (3.7)"),
+    Signal("F_s_z", 6, "N", "s_i", "truth", "Contact force along z_si, the steering axis (3.7)"),
+    Signal("sinkage", 6, "m", "c_i", "truth", "Sinkage d_i along the terrain normal (3.67)"),
+    Signal("slip_velocity", 6, "m/s", "c_i", "truth", "Slip velocity omega*r - v_x (3.84)"),
+    Signal("contact_angle", 6, "rad", "s_i", "truth",
+           "Tilt of the terrain normal from the steering axis about the wheel axle, positive when the ground rises ahead"),
+    Signal("terrain_height", 6, "m", "0", "truth", "Terrain height z_g under each contact point"),
+)
+
+
+def input_ports() -> tuple[str, ...]:
+    """All input port names in FMU order (the argument order of ``FmuPlant.set_inputs``)."""
+    return tuple(p for s in INPUTS for p in s.ports())
+
+
+def output_ports() -> tuple[str, ...]:
+    """All output port names in FMU order (the order of ``FmuPlant.outputs()``)."""
+    return tuple(p for s in OUTPUTS for p in s.ports())
+
+
+def port_units() -> dict[str, str]:
+    """Unit of every input and output port."""
+    return {p: s.unit for s in INPUTS + OUTPUTS for p in s.ports()}
+
+
+def slices() -> dict[str, slice]:
+    """Where each output signal sits in ``FmuPlant.outputs()``: ``outputs[slices()['omega']]``."""
+    out, at = {}, 0
+    for s in OUTPUTS:
+        out[s.name] = slice(at, at + s.size)
+        at += s.size
+    return out
