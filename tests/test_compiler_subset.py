@@ -598,18 +598,13 @@ def test_function_if_branch_workaround(fmu):
 
 # --- 11. silently wrong
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "rumoca 0.9.13: an if-equation defining an algebraic variable leaves it at 0"))
-def test_if_equation_algebraic(fmu):
-    """if x > 0.5 then a = x else a = 0.2*x; der(x) = -a: analytic, tolerance 1e-4.
-
-    The right-hand side jumps at x = 0.5 (0.5 to 0.1), so the event
-    location error of up to one sub-step costs up to 0.4*2.5e-4 = 1e-4.
-    """
-    t, y = simulate(fmu("WrongIfEquation"), ["x"], 2.0)
-    t1 = math.log(2)
-    x = np.where(t < t1, np.exp(-t), 0.5 * np.exp(-0.2 * (t - t1)))
-    assert max_error(y[:, 0], x) < 1e-4
+def test_if_equation_algebraic_is_refused(fmu):
+    """rumoca 0.9.13 leaves an algebraic variable defined by an if-equation at 0 (its C
+    code says 'no equation found'); the build turns that into a BuildError naming the file.
+    The day rumoca compiles it, this test fails: then check the numbers (x' = -a with
+    a = x for x > 0.5, else 0.2 x) and move the model to the working subset."""
+    with pytest.raises(BuildError, match=r"WrongIfEquation\.mo:\d+: a variable has no equation"):
+        fmu("WrongIfEquation")
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(

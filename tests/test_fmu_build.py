@@ -159,3 +159,39 @@ def test_repair_adds_substep_units_and_structure(repaired):
     assert [u.get("index") for u in structure.find("Outputs")] == ["1", "2"]
     assert [u.get("index") for u in structure.find("Derivatives")] == ["3", "4"]
     assert {u.get("index") for u in structure.find("InitialUnknowns")} == {"2", "3", "4", "6"}
+
+
+# --- evaluation order: rumoca puts equations that read a derivative alias last ----------
+
+ORDER = """model Order "x'' + 0.4 x' + 4 x = 0 with the damping force read before rumoca computes it"
+  Real x(unit="m", start=1, fixed=true) "Position";
+  Real v(unit="m/s", start=0, fixed=true) "Velocity";
+  Real a(unit="m/s2") "Acceleration, reads the damping term";
+  Real damping(unit="m/s2") "Damping term 0.4 v (reads a derivative alias)";
+equation
+  der(x) = v;
+  a = -4*x - damping;
+  damping = 0.4*v;
+  der(v) = a;
+end Order;
+"""
+
+
+def test_stale_evaluation_order_is_counted_and_repaired(tmp_path):
+    """rumoca evaluates ``a`` before ``damping``; the build finds that two passes are
+    needed and the FMU then matches the analytic damped oscillator to 1e-9."""
+    import numpy as np
+    from cosim.plant import FmuPlant
+    fmu = build_fmu("Order", source_dir=write_sources(tmp_path / "src", {"Order.mo": ORDER}),
+                    out_dir=tmp_path)
+    with zipfile.ZipFile(fmu) as archive:
+        assert "#define COSIM_ALGEBRAIC_PASSES 2" in archive.read("sources/Order_fmu.c").decode()
+    with FmuPlant(fmu, 1e-3) as plant:
+        x = []
+        for tick in range(3000):
+            plant.step(tick)
+            x.append(plant.get(["x"])[0])
+    t = np.arange(1, 3001) * 1e-3
+    zeta_w, w_d = 0.2, np.sqrt(4 - 0.04)
+    exact = np.exp(-zeta_w * t) * (np.cos(w_d * t) + zeta_w / w_d * np.sin(w_d * t))
+    assert np.max(np.abs(np.array(x) - exact)) < 1e-9

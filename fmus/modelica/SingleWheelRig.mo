@@ -52,42 +52,59 @@ model SingleWheelRig
   output Real T_drive(unit="N.m") "Actual (limited) drive torque";
 
   Real xi(unit="rad", start=0, fixed=true) "Servo integrator state, integral of omega_cmd - omega";
+
+  // Local variables: the dynamics read only these. Each output above is an alias
+  // of one of them (rumoca 0.9.13 evaluates outputs before locals and may freeze
+  // the if-branch of a function call that defines an output; see fmus/modelica/README.md).
   Real ground_slope(unit="1") "Ground slope dz_g/dx under the wheel";
-  Real sinkage_rate(unit="m/s") "Sinkage rate d_dot (3.68)";
-  Real v_t(unit="m/s") "Contact point velocity along the ground tangent";
+  Real ground_height(unit="m") "Terrain height z_g under the wheel centre";
+  Real ground_angle(unit="rad") "Ground slope angle beta";
+  Real penetration(unit="m") "Sinkage d along the ground normal (3.67)";
+  Real penetration_rate(unit="m/s") "Sinkage rate d_dot (3.68)";
+  Real normal_force(unit="N") "Normal contact force (3.69)";
+  Real tangential_speed(unit="m/s") "Contact point velocity v_t along the ground tangent";
+  Real slip_velocity(unit="m/s") "Slip velocity omega*r - v_t (3.84)";
+  Real longitudinal_force(unit="N") "Longitudinal contact force along the ground tangent (3.85)";
   Real omega_error(unit="rad/s") "Wheel rate error omega_cmd - omega";
   Real T_selected(unit="N.m") "Drive torque before the actuator limit";
-  Real normal_force(unit="N")
-    "Normal contact force (3.69) as the dynamics read it; F_N is its output copy (rumoca 0.9.13 freezes the if-branch of a function whose call defines an output that the derivatives read)";
+  Real drive_torque(unit="N.m") "Actual (limited) drive torque";
 
 equation
   // Terrain under the contact point (x, z - r_wheel)
   ground_slope = Terrain.slope(x, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink);
-  z_ground = Terrain.height(x, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink);
-  beta = atan(ground_slope);
+  ground_height = Terrain.height(x, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink);
+  ground_angle = atan(ground_slope);
 
   // Contact
-  sinkage = cos(beta)*(z_ground - (z - r_wheel)); // (3.67)
-  sinkage_rate = cos(beta)*(ground_slope*vx - vz); // (3.68)
-  normal_force = WheelGroundContact.normalForce(sinkage, sinkage_rate, k_s, k_d); // (3.69)
-  F_N = normal_force;
-  v_t = vx*cos(beta) + vz*sin(beta);
-  v_sl = omega*r_wheel - v_t; // (3.84)
-  F_x = WheelGroundContact.longitudinalForce(normal_force, v_sl, phi_SS, k_vx); // (3.85)
+  penetration = cos(ground_angle)*(ground_height - (z - r_wheel)); // (3.67)
+  penetration_rate = cos(ground_angle)*(ground_slope*vx - vz); // (3.68)
+  normal_force = WheelGroundContact.normalForce(penetration, penetration_rate, k_s, k_d); // (3.69)
+  tangential_speed = vx*cos(ground_angle) + vz*sin(ground_angle);
+  slip_velocity = omega*r_wheel - tangential_speed; // (3.84)
+  longitudinal_force = WheelGroundContact.longitudinalForce(normal_force, slip_velocity, phi_SS, k_vx); // (3.85)
 
   // Carriage: tangent (cos beta, sin beta), normal (-sin beta, cos beta)
   der(x) = vx;
   der(z) = vz;
-  m_load*der(vx) = F_x*cos(beta) - normal_force*sin(beta) - F_resist;
-  m_load*der(vz) = F_x*sin(beta) + normal_force*cos(beta) - m_load*g;
+  m_load*der(vx) = longitudinal_force*cos(ground_angle) - normal_force*sin(ground_angle) - F_resist;
+  m_load*der(vz) = longitudinal_force*sin(ground_angle) + normal_force*cos(ground_angle) - m_load*g;
 
   // Wheel
-  I_drive*der(omega) = T_drive - r_wheel*F_x; // (3.27)
+  I_drive*der(omega) = drive_torque - r_wheel*longitudinal_force; // (3.27)
 
   // Drive: PI rate servo or torque input, then the actuator limit
   omega_error = omega_cmd - omega;
   der(xi) = omega_error;
   T_selected = noEvent(if drive_mode == 1 then K_p*omega_error + K_i*xi else T_cmd);
-  T_drive = noEvent(min(max(T_selected, -T_max), T_max));
+  drive_torque = noEvent(min(max(T_selected, -T_max), T_max));
+
+  // Outputs
+  z_ground = ground_height;
+  beta = ground_angle;
+  sinkage = penetration;
+  F_N = normal_force;
+  v_sl = slip_velocity;
+  F_x = longitudinal_force;
+  T_drive = drive_torque;
 
 end SingleWheelRig;

@@ -114,6 +114,15 @@ FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
     return fmi2OK;
 }
 
+/* Derivatives (and outputs) at the current time and states. rumoca's order of
+ * the algebraic equations is not always a dependency order; the build counts
+ * the passes of compute_algebraics after which every value the derivatives
+ * read is fresh (fmus/evaluation_order.py), and the extra ones run here. */
+static void cosim_derivatives(ModelInstance* m) {
+    for (int pass = 1; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
+    compute_derivatives(m);
+}
+
 /* Event iteration at the current time: rumoca's Model Exchange event mode. */
 static fmi2Status cosim_event_iteration(CosimInstance* ci) {
     fmi2EventInfo info;
@@ -125,7 +134,7 @@ static fmi2Status cosim_event_iteration(CosimInstance* ci) {
             ci->next_event_defined = info.nextEventTimeDefined;
             ci->next_event_time = info.nextEventTime;
             rumoca_fmi2EnterContinuousTimeMode(ci);
-            compute_derivatives(&ci->model);
+            cosim_derivatives(&ci->model);
             return fmi2OK;
         }
     }
@@ -143,7 +152,7 @@ FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CosimInstance* ci = (CosimInstance*)c;
     cosim_update_dependents(&ci->model);
-    compute_derivatives(&ci->model);
+    cosim_derivatives(&ci->model);
     fmi2Status s = rumoca_fmi2ExitInitializationMode(c);
     if (s != fmi2OK) return s;
     return cosim_event_iteration(ci);
@@ -156,7 +165,7 @@ static void cosim_eval(ModelInstance* m, double t, const double* x) {
 #endif
     m->time = t;
     m->dirty_values = 1;
-    compute_derivatives(m);
+    cosim_derivatives(m);
 }
 
 /* One classic RK4 step of length h from (t, m->x). On entry m->xdot must hold
