@@ -16,7 +16,7 @@ fmus: $(INSTALLED)
 	$(BIN)/rover-cosim build-fmu
 
 demo: fmus
-	$(BIN)/rover-cosim rig --out results/single-wheel-rig
+	$(BIN)/rover-cosim demo --out results/demo
 
 test: fmus
 	$(BIN)/python -m pytest

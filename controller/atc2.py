@@ -78,6 +78,7 @@ class Atc2Controller(Controller):
     inputs = SENSORS
     outputs = COMMANDS
     diagnostics = DIAGNOSTICS
+    plant_parameters = {"drive_mode": 0, "steer_mode": 0}   # torque commands
 
     def reset(self, params: Mapping[str, Any], dt: float) -> None:
         """Parameters (all optional): ``optimize`` (bool, rho = 0 when false), ``update_every``

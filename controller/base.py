@@ -14,12 +14,15 @@ A controller is a discrete-time system stepped once per tick (t = tick * dt):
 
 A controller must be deterministic: the same ``reset`` and the same input
 sequence give bit-identical outputs.
+
+``plant_parameters`` names plant parameters the controller needs (e.g. the
+plant's servo modes); the orchestrator sets them over the scenario's.
 """
 
 from __future__ import annotations
 
 import abc
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 
@@ -34,6 +37,7 @@ class Controller(abc.ABC):
     inputs: tuple[Signal, ...] = ()
     outputs: tuple[Signal, ...] = ()
     diagnostics: tuple[Signal, ...] = ()
+    plant_parameters: ClassVar[Mapping[str, float]] = {}
 
     @abc.abstractmethod
     def reset(self, params: Mapping[str, Any], dt: float) -> None:

@@ -66,6 +66,7 @@ class IcrController(Controller):
     outputs = COMMANDS
     diagnostics = tuple(Signal(f"icr.{term}.{name}", unit) for term in TERMS
                         for name, unit in CHANNELS)
+    plant_parameters = {"drive_mode": 1, "steer_mode": 1}   # commands go to the in-plant servos
 
     def reset(self, params: Mapping[str, Any], dt: float) -> None:
         self.dt = dt

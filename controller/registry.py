@@ -42,9 +42,14 @@ def available() -> tuple[str, ...]:
     return tuple(sorted(_REGISTRY))
 
 
-def create(name: str) -> Controller:
-    """A new instance of the controller registered as ``name``; KeyError if unknown."""
+def controller_class(name: str) -> type[Controller]:
+    """The class registered as ``name``; KeyError if unknown."""
     _load_all()
     if name not in _REGISTRY:
         raise KeyError(f"unknown controller {name!r} (known: {', '.join(sorted(_REGISTRY))})")
-    return _REGISTRY[name]()
+    return _REGISTRY[name]
+
+
+def create(name: str) -> Controller:
+    """A new instance of the controller registered as ``name``; KeyError if unknown."""
+    return controller_class(name)()

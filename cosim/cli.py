@@ -73,6 +73,33 @@ def _serve(args: argparse.Namespace) -> int:
         return serve(channel, ControllerSession(serves=args.controller))
 
 
+def _report(args: argparse.Namespace) -> int:
+    from .metrics import read_record, store_metrics
+    from .report import build_report, format_headline, run_label
+    missing = [d for d in args.runs if not (Path(d) / "results.parquet").exists()]
+    if missing:
+        print(f"rover-cosim: error: no results.parquet in {', '.join(map(str, missing))}",
+              file=sys.stderr)
+        return 2
+    window = tuple(args.window) if args.window else None
+    metrics = {run_label(read_record(d)): store_metrics(d, window) for d in args.runs}
+    path = build_report(list(args.runs), Path(args.out), zoom=window)
+    print(format_headline(metrics))
+    print(f"report: {path}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+    report, headline, outcomes = run_demo(Path(args.out), args.stop_time, args.transport,
+                                          progress=sys.stderr.isatty())
+    for outcome in outcomes:
+        print(f"{outcome.out_dir}: {outcome.status}{', ' + outcome.reason if outcome.reason else ''}")
+    print(headline)
+    print(f"report: {report}")
+    return max(o.exit_code for o in outcomes)
+
+
 def _zero_dynamics(args: argparse.Namespace) -> int:
     import json
     from controller.zero_dynamics import analyze, format_report
@@ -111,6 +138,19 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a scenario field, e.g. plant.parameters.k_s=2e5")
     run.add_argument("--realtime", action="store_true", help="pace to the wall clock")
     run.set_defaults(run=_run)
+    report = sub.add_parser("report", help="metrics and the HTML comparison report of runs")
+    report.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
+    report.add_argument("--out", required=True, help="report folder (index.html)")
+    report.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
+                        help="evaluation window and plot zoom in s (nominal: 90 200)")
+    report.set_defaults(run=_report)
+    demo = sub.add_parser("demo", help="the main job: nominal scenario with ATC2, ATC2 at "
+                          "rho = 0 and ICR, then the report")
+    demo.add_argument("--out", default="results/demo", help="output folder")
+    demo.add_argument("--stop-time", type=float, help="shorten the runs (s)")
+    demo.add_argument("--transport", choices=("zmq", "zmq-ipc", "udp", "shm", "inproc"),
+                      help="bus transport (default: the scenario's)")
+    demo.set_defaults(run=_demo)
     analyze = sub.add_parser("analyze", help="analyses of the controller design")
     asub = analyze.add_subparsers(dest="analysis", required=True)
     zero = asub.add_parser("zero-dynamics", help="linearized zero dynamics (4.27)-(4.39): "
@@ -136,9 +176,11 @@ def _parser() -> argparse.ArgumentParser:
 def _user_errors() -> tuple[type[Exception], ...]:
     from .handshake import HandshakeError
     from .plant import PlantParameterError
+    from .rover_start import StartError
     from .scenario import ScenarioError
     from .transport import EndpointInUse
-    return (BuildError, ScenarioError, HandshakeError, EndpointInUse, PlantParameterError)
+    return (BuildError, ScenarioError, HandshakeError, EndpointInUse, PlantParameterError,
+            StartError)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -23,12 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
+from controller import registry
 from controller.signals import Signal, selector, signals
 
 from . import handshake
 from .controller_link import ControllerLink
 from .frames import END_OF_RUN, CommandFrame, FrameError, SensorFrame
-from .plant import FmuPlant, PlantError
+from .plant import FmuPlant, PlantError, PlantParameterError
 from .provenance import provenance
 from .results import ResultWriter, write_run_json
 from .scenario import Scenario
@@ -72,7 +73,9 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     record = {"scenario": scenario.model_dump(mode="json"), "scenario_file": scenario_file,
               "transport": transport, "status": "running", "reason": "", "last_tick": -1,
               "ticks_planned": scenario.n_ticks, "metrics": {}}
-    with FmuPlant(fmu_path, scenario.step_size, scenario.plant.parameters) as plant:
+    parameters = start_parameters(scenario, fmu_path)
+    record["plant_parameters"] = parameters
+    with FmuPlant(fmu_path, scenario.step_size, parameters) as plant:
         record.update(provenance(fmu_path, plant.guid))
         write_run_json(out_dir, record)
         link = None
@@ -97,6 +100,22 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     write_run_json(out_dir, record)
     exit_code = 0 if status == "completed" else 130 if reason == "interrupted" else 1
     return RunOutcome(out_dir, status, reason, last_tick, exit_code)
+
+
+def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
+    """The scenario's plant parameters, those the controller needs set over them, and the
+    equilibrium start values of the start pose when there is one (``cosim.rover_start``)."""
+    parameters = dict(scenario.plant.parameters)
+    parameters.update(registry.controller_class(scenario.controller.name).plant_parameters)
+    start = scenario.plant.start
+    if start is None:
+        return parameters
+    from .rover_start import equilibrium_parameters
+    try:
+        return equilibrium_parameters(fmu_path, start.x, start.y, start.yaw, parameters)
+    except KeyError as err:
+        raise PlantParameterError(f"{Path(fmu_path).name} has no parameter {err} "
+                                  "(plant.parameters)") from None
 
 
 class _Lockstep:

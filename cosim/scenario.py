@@ -28,10 +28,25 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class StartPose(_Strict):
+    """Planar start pose; the plant starts at rest in static equilibrium there."""
+    x: float = Field(0.0, description="m, inertial x of the rover frame origin")
+    y: float = Field(0.0, description="m, inertial y of the rover frame origin")
+    yaw: float = Field(0.0, description="rad, yaw angle")
+
+
 class PlantConfig(_Strict):
     model: str = Field(description="plant model name, built from fmus/modelica")
     parameters: dict[str, float] = Field(default_factory=dict,
                                          description="FMU parameters set before initialization (SI)")
+    start: StartPose | None = Field(None, description="RoverPlant: start pose, equilibrium solved")
+
+    @model_validator(mode="after")
+    def _start_needs_rover(self) -> "PlantConfig":
+        if self.start is not None and self.model != "RoverPlant":
+            raise ValueError(f"plant.start (an equilibrium start pose) applies to RoverPlant, "
+                             f"not {self.model}")
+        return self
 
     @field_validator("model")
     @classmethod
