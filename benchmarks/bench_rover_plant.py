@@ -36,8 +36,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from cosim import rover_signals  # noqa: E402
 from cosim.plant import FmuPlant  # noqa: E402
 from cosim.rover_start import equilibrium_parameters  # noqa: E402
-from cosim.single_wheel_rig import RIG_PARAMETERS  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_single_wheel_rig import empty_loop_ns, summary  # noqa: E402
+from bench_single_wheel_rig import plant_step_ns as rig_step_ns  # noqa: E402
 
 SUBSTEPS = (2.5e-4, 5e-4)
 WHEEL_RATE = 0.24   # rad/s, 0.03 m/s with r = 0.125 m
@@ -55,31 +58,6 @@ def drive_inputs() -> list[float]:
     for signal in rover_signals.INPUTS:
         values += [WHEEL_RATE if signal.name == "omega_cmd" else 0.0] * signal.size
     return values
-
-
-def empty_loop_ns(n: int) -> np.ndarray:
-    """Duration (ns) of each iteration of a loop that only reads the clock."""
-    clock = time.perf_counter_ns
-    samples = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        start = clock()
-        samples[i] = clock() - start
-    return samples
-
-
-def rig_step_ns(fmu: Path, n: int) -> np.ndarray:
-    """SingleWheelRig per-step cost on its own run (3 inputs, 12 outputs)."""
-    clock = time.perf_counter_ns
-    samples = np.empty(n, dtype=np.int64)
-    with FmuPlant(fmu, 1e-3, RIG_PARAMETERS) as plant:
-        for tick in range(n):
-            inputs = [0.0, 0.5 if tick >= 2000 else 0.0, 10.0]
-            start = clock()
-            plant.set_inputs(inputs)
-            plant.step(tick)
-            plant.outputs()
-            samples[tick] = clock() - start
-    return samples
 
 
 def rover_step_ns(fmu: Path, n: int, substep: float) -> np.ndarray:
@@ -129,11 +107,6 @@ def substep_error(fmu: Path, substep: float, seconds: float = 15.0) -> dict[str,
             runs.append(np.array(samples))
     difference = np.abs(runs[0] - runs[1])
     return {"position_m": float(difference[:, :3].max()), "normal_force_N": float(difference[:, 3:].max())}
-
-
-def summary(samples: np.ndarray) -> dict[str, float]:
-    return {"median_us": float(np.median(samples)) / 1e3,
-            "p99_us": float(np.percentile(samples, 99)) / 1e3}
 
 
 def main() -> int:
