@@ -1,0 +1,122 @@
+"""Controller step cost (ICR, ATC2, ATC2 at rho = 0) beside an empty step, in one run.
+
+Each controller is stepped in this process on the same recorded-like sensor
+sequence (a rover creeping forward at 0.03 m/s on gently moving bogies, with
+the nominal reference), timing ``step`` plus ``diagnostic_values`` as the
+controller session does every tick. The empty step is a controller whose
+``step`` returns a constant vector, measured right before. With ``--nominal``
+the full nominal scenario (200 s) also runs with ICR and with ATC2 over
+ZeroMQ (each controller in its own process), and their ``rtf_total`` is printed.
+
+Usage: ``python benchmarks/bench_controllers.py [--ticks N] [--nominal] [--json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from controller.atc2 import Atc2Controller  # noqa: E402
+from controller.base import Controller  # noqa: E402
+from controller.icr import IcrController  # noqa: E402
+
+NOMINAL = ROOT / "scenarios" / "nominal.toml"
+
+
+class EmptyController(Controller):
+    """Returns a constant command: the floor of a controller step in Python."""
+
+    def reset(self, params, dt):
+        self._y = np.zeros(12)
+
+    def step(self, tick, u):
+        return self._y.copy()
+
+
+def sensors(n: int, width: int, layout: str) -> np.ndarray:
+    """Sensor vectors for ``n`` ticks in the controller's input order."""
+    k = np.arange(n)[:, None]
+    u = np.zeros((n, width))
+    if layout == "icr":              # v_x, v_y, w_z, q_b, ref
+        u[:, 0] = 0.03 + 0.002 * np.sin(2e-3 * k[:, 0])
+        u[:, 3:6] = 0.02 * np.sin(1e-3 * k * np.array([1.0, 2.0, 3.0]))
+        u[:, 6] = 0.03
+        u[:, 8] = 0.03
+    else:                            # the ATC2 layout of controller.atc2.SENSORS
+        u[:, 0] = 0.03 + 0.002 * np.sin(2e-3 * k[:, 0])
+        u[:, 9:12] = 0.02 * np.sin(1e-3 * k * np.array([1.0, 2.0, 3.0]))
+        u[:, 27:33] = 0.24
+        u[:, 33] = 0.03
+        u[:, 35] = 0.03
+    return u
+
+
+def step_ns(controller: Controller, params: dict, u: np.ndarray) -> np.ndarray:
+    controller.reset(params, 1e-3)
+    clock = time.perf_counter_ns
+    samples = np.empty(len(u), dtype=np.int64)
+    for tick, row in enumerate(u):
+        start = clock()
+        controller.step(tick, row)
+        controller.diagnostic_values()
+        samples[tick] = clock() - start
+    return samples
+
+
+def summary(samples: np.ndarray) -> dict[str, float]:
+    return {"median_us": float(np.median(samples)) / 1e3,
+            "p99_us": float(np.percentile(samples, 99)) / 1e3}
+
+
+def nominal_rtf(controller: str) -> float:
+    from cosim.orchestrator import run_scenario
+    from cosim.scenario import load_scenario
+    from fmus.build import build_fmu
+    scenario = load_scenario(NOMINAL, [f'controller.name="{controller}"', "controller.params={}"])
+    with tempfile.TemporaryDirectory() as out:
+        run_scenario(scenario, build_fmu("RoverPlant"), Path(out), transport="zmq")
+        return json.loads((Path(out) / "run.json").read_text())["timing"]["rtf_total"]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=5000)
+    parser.add_argument("--nominal", action="store_true", help="also the 200 s nominal runs")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    cases = [("empty", EmptyController(), {}, "icr"), ("icr", IcrController(), {}, "icr"),
+             ("atc2", Atc2Controller(), {}, "atc2"),
+             ("atc2 rho=0", Atc2Controller(), {"optimize": False}, "atc2")]
+    result = {}
+    for name, controller, params, layout in cases:
+        width = 9 if layout == "icr" else len(Atc2Controller.inputs)
+        result[name] = summary(step_ns(controller, params, sensors(args.ticks, width, layout)))
+    empty = result["empty"]["median_us"]
+    for name in result:
+        result[name]["ratio_to_empty"] = result[name]["median_us"] / empty
+    if args.nominal:
+        result["nominal_rtf_total"] = {c: nominal_rtf(c) for c in ("icr", "atc2")}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"Controller step cost over {args.ticks} ticks (step + diagnostics)")
+    for name, r in result.items():
+        if name != "nominal_rtf_total":
+            print(f"  {name:11s}: median {r['median_us']:8.1f} us   p99 {r['p99_us']:8.1f} us   "
+                  f"{r['ratio_to_empty']:7.0f} x empty")
+    for name, rtf in result.get("nominal_rtf_total", {}).items():
+        print(f"  nominal scenario (200 s) with {name} over ZeroMQ: rtf_total {rtf:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
