@@ -39,6 +39,7 @@ class AllocationDiagnostics:
     condition_number: float  # s_max / s_min of G_a
     residual: float        # ||G_a F_T - u~|| (4.46), N (mixed N, N m)
     optimized: bool        # whether rho* was recomputed at this tick
+    optimizer_failed: bool  # the recomputation failed; the last good rho* was kept
 
 
 class Allocation:
@@ -75,5 +76,6 @@ class Allocation:
             zeta=traction_usage(F_T, F_N), zeta_ls=traction_usage(F_ls, F_N),
             rank=svd.rank, condition_number=svd.condition_number,
             residual=float(np.linalg.norm(G @ F_T - u_tilde)),     # (4.46)
-            optimized=self.optimizer.updated)
+            optimized=self.optimizer.updated,
+            optimizer_failed=self.optimizer.updated and self.optimizer.failed)
         return F_T

@@ -67,6 +67,7 @@ def _diagnostic_signals() -> tuple[Signal, ...]:
             Signal("atc2.residual", "N", "allocation residual ||G_a F_T - u~*|| (4.46)")]
     out += [Signal(f"atc2.integrator_held.{axis}", "1", "anti-windup holds the integrator")
             for axis, _ in _AXES]
+    out += [Signal("atc2.optimizer_failed", "1", "(4.47) failed at this tick; the last good rho kept")]
     return tuple(out)
 
 
@@ -128,7 +129,7 @@ class Atc2Controller(Controller):
         self._diagnostics = np.concatenate(
             [np.concatenate([self.rover.terms[name] for name in TERM_NAMES]), d.F_ls, d.F_T, d.rho,
              d.zeta, F_N, [d.rank, d.condition_number, d.residual],
-             self.rover.integrator_held.astype(float)])
+             self.rover.integrator_held.astype(float), [float(d.optimizer_failed)]])
 
     def diagnostic_values(self) -> np.ndarray:
         return self._diagnostics.copy()

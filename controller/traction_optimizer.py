@@ -146,6 +146,8 @@ class TractionOptimizer:
         self.filter.reset()
         self.rho_target: np.ndarray | None = None
         self.updated = False  # whether the last step recomputed rho*
+        self.failed = False   # whether the last recomputation failed (the last good rho* kept)
+        self.failures = 0     # failed recomputations since reset
 
     def step(self, F_ls: np.ndarray, N: np.ndarray, F_N: np.ndarray, tick: int) -> np.ndarray:
         if not self.enabled:
@@ -153,9 +155,20 @@ class TractionOptimizer:
             return np.zeros(N.shape[1])
         self.updated = self.rho_target is None or tick % self.update_every == 0
         if self.updated:
-            if self.solver == "scipy":
-                rho0 = self.rho_target if self.rho_target is not None else np.zeros(N.shape[1])
-                self.rho_target = minimize_scipy(F_ls, N, F_N, rho0, self.method)
-            else:
-                self.rho_target = minimize_closed_form(F_ls, N, F_N)
+            self._update(F_ls, N, F_N)
         return self.filter.step(self.rho_target)
+
+    def _update(self, F_ls: np.ndarray, N: np.ndarray, F_N: np.ndarray) -> None:
+        """Recompute rho*; if the solver fails or returns non-finite values, keep the last
+        good rho* (zero before the first) and flag the failure."""
+        last = self.rho_target if self.rho_target is not None else np.zeros(N.shape[1])
+        try:
+            if self.solver == "scipy":
+                rho = minimize_scipy(F_ls, N, F_N, last, self.method)
+            else:
+                rho = minimize_closed_form(F_ls, N, F_N)
+        except (np.linalg.LinAlgError, RuntimeError, ValueError):
+            rho = None
+        self.failed = rho is None or not np.all(np.isfinite(rho))
+        self.failures += self.failed
+        self.rho_target = last if self.failed else rho

@@ -459,9 +459,30 @@ def compute_metrics(run_dir: Path, window: tuple[float, float] | None = None) ->
         "phases": phases(record, t_end),
         "segments": out_segments,
         "end": _end_metrics(ticks.delta, time),
+        "controller_flags": controller_flags(run_dir),
         "units": UNITS,
         "skipped": ticks.skipped,
     })
+
+
+FLAG_COLUMNS = {"optimizer_failed_ticks": ("diag.atc2.optimizer_failed", lambda v: v > 0),
+                "rank_deficient_ticks": ("diag.atc2.rank", lambda v: v < 3),
+                "lifted_wheel_ticks": ("diag.atc2.F_N_est.", lambda v: v < 1.0)}
+"""Ticks at which ATC2 ran degraded (4.47 failed and the last good rho was kept; G_a lost
+rank; a normal force estimate below 1 N, a wheel about to lift)."""
+
+
+def controller_flags(run_dir: Path) -> dict[str, int]:
+    """Counts of the ticks of ``FLAG_COLUMNS`` (columns absent for a controller: left out)."""
+    import pyarrow.parquet as pq
+    names = pq.read_schema(Path(run_dir) / "results.parquet").names
+    out = {}
+    for key, (prefix, bad) in FLAG_COLUMNS.items():
+        columns = [n for n in names if n == prefix or (prefix.endswith(".") and n.startswith(prefix))]
+        if columns:
+            values = read_frame(run_dir, columns)[columns].to_numpy()
+            out[key] = int(np.any(bad(values), axis=1).sum())
+    return out
 
 
 def _terms_info(terms: dict | None) -> dict | None:

@@ -249,3 +249,22 @@ def test_synthetic_run_matches_the_declared_columns(atc2_run):
     assert schema.field("T_drive[1]").metadata[b"unit"] == b"N.m"
     assert [s["t"] for s in json.loads((atc2_run / "run.json").read_text())["scenario"]["trajectory"]["steps"]] \
         == [s["t"] for s in SHORT_STEPS]
+
+
+def test_degraded_controller_ticks_are_counted(tmp_path):
+    """ATC2 flags: optimizer failures, G_a rank loss, a normal force estimate below 1 N."""
+    import numpy as np
+    from cosim.metrics import controller_flags
+    from synthetic_runs import write_run
+    n = 4000  # 40 s at dt = 0.01 s
+    failed = np.zeros(n)
+    failed[[10, 20, 30]] = 1.0
+    rank = np.full(n, 3.0)
+    rank[100:150] = 2.0
+    lifted = np.full(n, 150.0)
+    lifted[200:210] = 0.5
+    run = write_run(tmp_path / "r", columns={"diag.atc2.optimizer_failed": failed,
+                                             "diag.atc2.rank": rank,
+                                             "diag.atc2.F_N_est.4": lifted})
+    assert controller_flags(run) == {"optimizer_failed_ticks": 3, "rank_deficient_ticks": 50,
+                                     "lifted_wheel_ticks": 10}

@@ -119,3 +119,18 @@ def test_scipy_solver_in_the_scheduler_and_disabled_optimizer():
     assert np.array_equal(off.step(F_ls, N, F_N, 0), np.zeros(9))
     with pytest.raises(ValueError):
         to.TractionOptimizer(update_every=0)
+
+
+def test_a_failing_solve_keeps_the_last_good_rho_and_flags_it():
+    """A singular weighting (all normal forces NaN) must not crash the 1 kHz path."""
+    from controller.traction_optimizer import TractionOptimizer
+    rng = np.random.default_rng(3)
+    N = np.linalg.qr(rng.normal(size=(12, 9)))[0]
+    F_ls, F_N = rng.normal(size=12), np.full(6, 150.0)
+    opt = TractionOptimizer(update_every=1, tau=0.0)
+    good = opt.step(F_ls, N, F_N, 0).copy()
+    assert not opt.failed
+    kept = opt.step(F_ls, N, np.full(6, np.nan), 1)
+    assert opt.failed and opt.failures == 1 and np.array_equal(kept, good)
+    opt.step(F_ls, N, F_N, 2)
+    assert not opt.failed
