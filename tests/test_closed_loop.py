@@ -31,3 +31,38 @@ def test_demo_steps_run_on_a_shortened_scenario(tmp_path):
     html = (out / "report" / "index.html").read_text()
     assert html.count("<img") >= 8 and "dissertation" in html
     assert f"report: {out / 'report' / 'index.html'}" in result.stdout
+
+
+@pytest.fixture(scope="module")
+def nominal_runs(tmp_path_factory):
+    """The full nominal scenario (200 s) with ICR and with ATC2, each over ZeroMQ with the
+    controller in its own process; their metrics on the 90-200 s window (Section 5.2.3)."""
+    out = tmp_path_factory.mktemp("nominal")
+    runs = {}
+    for name in ("icr", "atc2"):
+        scenario = load_scenario(NOMINAL, [f'controller.name="{name}"', "controller.params={}"])
+        from fmus.build import build_fmu
+        outcome = run_scenario(scenario, build_fmu("RoverPlant"), out / name, transport="zmq")
+        assert outcome.status == "completed", outcome.reason
+        runs[name] = compute_metrics(outcome.out_dir, (90.0, 200.0))
+    return runs
+
+
+def test_icr_tracks_the_nominal_scenario_leaning_on_its_integrator(nominal_runs):
+    """ICR over ZeroMQ: v_x error on the slope below 1 mm/s RMS (measured 0.32 mm/s);
+    the integrator carries a large share of the command in x (Figure 5.4b: measured 46 %)."""
+    window = nominal_runs["icr"]["segments"]["window"]
+    assert window["v_x.err_rms"] < 1e-3 and window["v_y.err_rms"] < 1e-3
+    assert window["integrator_share.x"] > 0.3
+
+
+def test_atc2_tracks_better_than_icr_with_little_integrator(nominal_runs):
+    """ATC2 over ZeroMQ: v_x and v_y errors on the slope below ICR's (measured 0.004 vs
+    0.32 mm/s and 0.015 vs 0.30 mm/s RMS), integrator share in x and y below 5 %
+    (measured 0.3 %; Figure 5.4a); steering angles at the end within 10 deg of the
+    dissertation's about 63 deg in magnitude (measured 58-63 deg)."""
+    atc2, icr = (nominal_runs[c]["segments"]["window"] for c in ("atc2", "icr"))
+    assert atc2["v_x.err_rms"] < icr["v_x.err_rms"] and atc2["v_y.err_rms"] < icr["v_y.err_rms"]
+    assert atc2["integrator_share.x"] < 0.05 and atc2["integrator_share.y"] < 0.05
+    end = np.abs(nominal_runs["atc2"]["end"]["delta_end"])
+    assert np.all(np.abs(end - 63.0) < 10.0)

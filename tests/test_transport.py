@@ -124,7 +124,7 @@ LARGEST = udp_channel.MAX_PAYLOAD - 8  # the echo adds the 8-byte count
 
 
 def payload_sizes(rng: random.Random, n: int) -> list[int]:
-    """Sizes 0..16 KiB: the edges first, then a mix of small, typical and large ones."""
+    """Sizes 0..LARGEST: the edges first, then a mix of small, typical and large ones."""
     edges = [0, 1, 7, 8, 640, 4095, 4096, LARGEST - 1, LARGEST]
     mix = [rng.choice([rng.randint(0, 64), rng.randint(100, 4000), rng.randint(0, LARGEST)])
            for _ in range(n - len(edges))]
@@ -283,7 +283,7 @@ def test_udp_listen_side_answers_duplicates_from_cache_and_drops_stale_requests(
             server.quit(channel, 9)
 
 
-def test_udp_refuses_payloads_over_16_kib():
+def test_udp_refuses_payloads_over_the_datagram_limit():
     with connect(free_endpoint("udp")) as channel:
         with pytest.raises(TransportError, match="exceeds"):
             channel.send(bytes(udp_channel.MAX_PAYLOAD + 1))

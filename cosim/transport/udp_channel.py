@@ -8,7 +8,7 @@ Datagram layout (little-endian, 20-byte header, then the payload unchanged)::
     offset 8  session  uint32   random, fixed per connect-side channel, never 0
     offset 12 seq      uint64   request number 1, 2, 3, ...; a reply repeats it
 
-Payloads are at most ``MAX_PAYLOAD`` (16 KiB) bytes; larger raise
+Payloads are at most ``MAX_PAYLOAD`` (65 487) bytes; larger raise
 TransportError. Datagrams with a wrong magic or kind, or longer than the
 header plus ``MAX_PAYLOAD``, are dropped.
 
@@ -56,7 +56,7 @@ HEADER = struct.Struct("<4sB3xIQ")
 MAGIC = b"CSU1"
 REQUEST = 1
 REPLY = 2
-MAX_PAYLOAD = 16 * 1024
+MAX_PAYLOAD = 65507 - HEADER.size  # the largest UDP/IPv4 payload less the header (a RoverPlant handshake is ~17 kB)
 RTO_INITIAL = 0.020
 RTO_MAX = 0.320
 LINGER = 0.5
