@@ -102,10 +102,17 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     return RunOutcome(out_dir, status, reason, last_tick, exit_code)
 
 
+SEED_PARAMETERS = {"RoverPlant": "uneven_seed"}
+"""The plant parameter that the scenario's ``seed`` sets (unless the scenario sets it itself)."""
+
+
 def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
-    """The scenario's plant parameters, those the controller needs set over them, and the
-    equilibrium start values of the start pose when there is one (``cosim.rover_start``)."""
+    """The scenario's plant parameters (its seed in the plant's seed parameter), those the
+    controller needs set over them, and the equilibrium start values of the start pose when
+    there is one (``cosim.rover_start``)."""
     parameters = dict(scenario.plant.parameters)
+    if scenario.plant.model in SEED_PARAMETERS:
+        parameters.setdefault(SEED_PARAMETERS[scenario.plant.model], float(scenario.seed))
     parameters.update(registry.controller_class(scenario.controller.name).plant_parameters)
     start = scenario.plant.start
     if start is None:

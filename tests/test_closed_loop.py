@@ -66,3 +66,21 @@ def test_atc2_tracks_better_than_icr_with_little_integrator(nominal_runs):
     assert atc2["integrator_share.x"] < 0.05 and atc2["integrator_share.y"] < 0.05
     end = np.abs(nominal_runs["atc2"]["end"]["delta_end"])
     assert np.all(np.abs(end - 63.0) < 10.0)
+
+
+def test_same_seed_same_results_other_seed_other_terrain(tmp_path):
+    """scenarios/uneven.toml: the scenario seed sets the plant's unevenness seed; the same
+    seed gives bit-identical results, another seed another terrain under the wheels."""
+    from fmus.build import build_fmu
+    fmu = build_fmu("RoverPlant")
+
+    def run(seed: int, name: str) -> dict[str, np.ndarray]:
+        scenario = load_scenario(REPO / "scenarios" / "uneven.toml", ["duration=0.5", f"seed={seed}"])
+        outcome = run_scenario(scenario, fmu, tmp_path / name, transport="inproc")
+        assert outcome.status == "completed", outcome.reason
+        table = pq.read_table(outcome.out_dir / "results.parquet")
+        return {n: table.column(n).to_numpy() for n in table.column_names}
+
+    first, again, other = run(1, "a"), run(1, "b"), run(2, "c")
+    assert all(first[n].tobytes() == again[n].tobytes() for n in first)
+    assert not np.array_equal(first["terrain_height[1]"], other["terrain_height[1]"])
