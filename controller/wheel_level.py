@@ -80,6 +80,14 @@ def control_law(y_ref, dy_ref, ddy_ref, y, y_dot, w, V, k_0=K_0, k_1=K_1, **damp
     return solve_damped(V, b, **damped)
 
 
+DRIVE_TORQUE_LIMIT = 30.0
+"""N m, the drive actuator's stall torque (Table 5.3). The drive torque is the integrator
+state of the dynamic extension (4.57); it is held within the actuator's range so that it
+cannot wind up while the plant limits the torque (the dissertation's law has no such
+bound; without it, a wheel whose force demand the soil cannot give integrates the torque
+without end)."""
+
+
 @dataclasses.dataclass
 class WheelLevelDiagnostics:
     y: np.ndarray          # (n, 2) modelled s-frame force (4.48), N
@@ -105,8 +113,9 @@ class WheelLevelController:
 
     def __init__(self, params: WheelGroundParameters = DEFAULT_PARAMETERS, k_0=K_0, k_1=K_1,
                  n_wheels: int = N_WHEELS, input_scale=INPUT_SCALE, sigma_0: float = SIGMA_0,
-                 damping: float = DAMPING):
+                 damping: float = DAMPING, drive_torque_limit: float = DRIVE_TORQUE_LIMIT):
         self.params, self.n = params, n_wheels
+        self.drive_torque_limit = float(drive_torque_limit)
         self.k_0, self.k_1 = np.asarray(k_0, dtype=float), np.asarray(k_1, dtype=float)
         self._damped = dict(scale=np.asarray(input_scale, dtype=float), sigma_0=sigma_0, damping=damping)
         self.reset()
@@ -124,6 +133,7 @@ class WheelLevelController:
                                        self.params)
         u, sigma_min = control_law(y_ref, dy_ref, ddy_ref, y, y_dot, w, V, self.k_0, self.k_1,
                                    **self._damped)
-        self.T_drive = self.T_drive + dt * u[:, 0]                # (4.57)
+        self.T_drive = np.clip(self.T_drive + dt * u[:, 0],       # (4.57), anti-windup:
+                               -self.drive_torque_limit, self.drive_torque_limit)
         self.diagnostics = WheelLevelDiagnostics(y, y_dot, y - y_ref, u, sigma_min)
         return self.T_drive.copy(), u[:, 1].copy()

@@ -180,3 +180,18 @@ def test_cost_per_call():
     median = 1e6 * float(np.median(times))
     print(f"WheelLevelController.step median: {median:.0f} us")
     assert median < 1000.0
+
+
+def test_drive_torque_integrator_stays_within_the_actuator_range():
+    """A force demand the soil cannot give (100 N on a 50 N wheel) must not wind the drive
+    torque state (4.57) beyond the 30 N m actuator limit."""
+    import numpy as np
+    from controller.wheel_level import DRIVE_TORQUE_LIMIT, WheelLevelController
+    c = WheelLevelController()
+    states = np.column_stack([np.full(6, 0.24), np.zeros(6), np.zeros(6)])
+    v_c, zeros = np.tile([0.03, 0.0, 0.0], (6, 1)), np.zeros((6, 3))
+    demand = np.tile([100.0, 0.0], (6, 1))
+    for _ in range(5000):
+        T_drive, _ = c.step(demand, np.zeros((6, 2)), np.zeros((6, 2)), states, v_c, zeros, zeros,
+                            np.full(6, 50.0), 1e-3)
+    assert np.all(np.abs(T_drive) <= DRIVE_TORQUE_LIMIT) and np.all(T_drive == DRIVE_TORQUE_LIMIT)
