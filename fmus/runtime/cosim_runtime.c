@@ -158,14 +158,17 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     return cosim_event_iteration(ci);
 }
 
-/* Set time and states, evaluate the derivatives into m->xdot. */
-static void cosim_eval(ModelInstance* m, double t, const double* x) {
+/* Set time and states, evaluate the derivatives into m->xdot; with stage_only
+ * (RK4 stages k2..k4) rumoca's trailing algebraic pass and outputs are skipped. */
+static void cosim_eval(ModelInstance* m, double t, const double* x, int stage_only) {
 #if N_STATES > 0
     if (x != m->x) memcpy(m->x, x, sizeof(double) * N_STATES);
 #endif
     m->time = t;
     m->dirty_values = 1;
+    cosim_stage_only = stage_only;
     cosim_derivatives(m);
+    cosim_stage_only = 0;
 }
 
 /* One classic RK4 step of length h from (t, m->x). On entry m->xdot must hold
@@ -180,23 +183,23 @@ static void cosim_rk4_step(CosimInstance* ci, double t, double h) {
         ci->k_sum[i] = m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(m, t + 0.5 * h, stage);                          /* k2 */
+    cosim_eval(m, t + 0.5 * h, stage, 1);                       /* k2 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(m, t + 0.5 * h, stage);                          /* k3 */
+    cosim_eval(m, t + 0.5 * h, stage, 1);                       /* k3 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + h * m->xdot[i];
     }
-    cosim_eval(m, t + h, stage);                                /* k4 */
+    cosim_eval(m, t + h, stage, 1);                             /* k4 */
     for (int i = 0; i < N_STATES; i++) {
         stage[i] = ci->x0[i] + h / 6.0 * (ci->k_sum[i] + m->xdot[i]);
     }
-    cosim_eval(m, t + h, stage);
+    cosim_eval(m, t + h, stage, 0);
 #else
-    cosim_eval(m, t + h, m->x);
+    cosim_eval(m, t + h, m->x, 0);
 #endif
 }
 
@@ -217,7 +220,7 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
     const long n_sub = (long)ceil(step / ci->substep - 1e-9);
     const double h = step / (double)n_sub;
     double t = t_start;
-    cosim_eval(&ci->model, t, ci->model.x);   /* inputs may have changed since the last step */
+    cosim_eval(&ci->model, t, ci->model.x, 0);   /* inputs may have changed since the last step */
     for (long k = 0; k < n_sub; k++) {
         double t_next = (k == n_sub - 1) ? t_end : t_start + (double)(k + 1) * h;
         int time_event = ci->next_event_defined && ci->next_event_time <= t_next
