@@ -40,10 +40,6 @@ from .trajectory import ReferenceTrajectory, TrajectoryStep, trajectory_signals
 HANDSHAKE_TIMEOUT_S = 30.0  # the controller process imports numpy & co. first
 
 
-class RunAborted(RuntimeError):
-    """The run stopped before its last tick; the results so far are kept."""
-
-
 @dataclasses.dataclass
 class RunOutcome:
     out_dir: Path
@@ -157,7 +153,7 @@ class _Lockstep:
 
     def run(self, writer: ResultWriter, progress: bool) -> tuple[str, str, int]:
         """``(status, reason, last completed tick)``."""
-        tick = -1
+        tick, last = -1, -1       # the tick in progress, the last one whose row is written
         n_out = len(self.ports.outputs)
         row = np.empty(len(self.columns))  # sensors | commands | diagnostics
         wall_start, next_report = time.perf_counter(), 0.0
@@ -177,6 +173,7 @@ class _Lockstep:
                 row[:len(sensors)] = sensors
                 row[len(sensors):] = values
                 writer.append(tick, row)
+                last = tick
                 self.trajectory.advance()
                 self.timer.record(t2 - t1, t1 - t0, compute_ns)
                 if self.realtime:
@@ -185,18 +182,18 @@ class _Lockstep:
                     next_report = time.perf_counter() + 0.5
                     self._report(tick)
             self._end_session()
-            return "completed", "", tick
+            return "completed", "", last
         except KeyboardInterrupt:
-            return "aborted", "interrupted", tick - 1
+            return "aborted", "interrupted", last
         except FrameError as err:
-            return "aborted", f"tick {tick}: {err}", tick - 1
+            return "aborted", f"tick {tick}: {err}", last
         except PlantError as err:
-            return "aborted", str(err), tick - 1
+            return "aborted", str(err), last
         except TransportTimeout:
             return "aborted", (f"tick {tick}: no command frame within {timeout:g} s: "
-                               f"{self.link.failure()}"), tick - 1
+                               f"{self.link.failure()}"), last
         except TransportError as err:
-            return "aborted", f"tick {tick}: {err}", tick - 1
+            return "aborted", f"tick {tick}: {err}", last
         finally:
             if progress:
                 sys.stderr.write("\n")
