@@ -24,6 +24,7 @@ test: fmus
 bench: fmus
 	$(BIN)/python benchmarks/bench_single_wheel_rig.py
 	$(BIN)/python benchmarks/bench_rover_plant.py
+	$(BIN)/python benchmarks/bench_terra_rig.py
 	$(BIN)/python benchmarks/bench_transport_floor.py
 	$(BIN)/python benchmarks/bench_lockstep.py
 	$(BIN)/python benchmarks/bench_controllers.py

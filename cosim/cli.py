@@ -23,15 +23,16 @@ def _build_fmu(args: argparse.Namespace) -> int:
 
 def _rig(args: argparse.Namespace) -> int:
     from fmus.build import build_fmu
-    from .single_wheel_rig import RigRun, plot_rig, run_rig
+    from .single_wheel_rig import CONTACT_MODELS, RigRun, plot_rig, run_rig
     fmu = build_fmu("SingleWheelRig")
-    frame = run_rig(fmu, RigRun(duration=args.stop_time))
+    frame = run_rig(fmu, RigRun(duration=args.stop_time),
+                    parameters={"contact_model": float(args.contact_model)} if args.contact_model else None)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     frame.to_parquet(out / "results.parquet")
     figure = plot_rig(frame, out / "single_wheel_rig.png")
     final = frame.iloc[-1]
-    print(f"SingleWheelRig, {args.stop_time:g} s: x = {final['x']:.3f} m, "
+    print(f"SingleWheelRig ({CONTACT_MODELS[args.contact_model]}), {args.stop_time:g} s: x = {final['x']:.3f} m, "
           f"sinkage = {1e3 * final['sinkage']:.2f} mm, F_N = {final['F_N']:.1f} N")
     print(f"results: {out / 'results.parquet'}\nplot:    {figure}")
     return 0
@@ -123,6 +124,8 @@ def _parser() -> argparse.ArgumentParser:
     rig = sub.add_parser("rig", help="run the single-wheel rig and plot it")
     rig.add_argument("--out", default="results/single-wheel-rig", help="output directory")
     rig.add_argument("--stop-time", type=float, default=40.0, help="duration in s")
+    rig.add_argument("--contact-model", type=int, choices=(0, 1, 2), default=0,
+                     help="0 synthesis model (default), 1 TerRA, 2 Bekker-Wong")
     rig.set_defaults(run=_rig)
     run = sub.add_parser("run", help="run a scenario: plant FMU and controller in lockstep")
     run.add_argument("scenario", type=Path, help="scenario file (TOML)")

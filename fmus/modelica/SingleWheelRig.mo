@@ -1,5 +1,76 @@
 model SingleWheelRig
-  "Single-wheel test rig: one rigid wheel carrying a carriage that is free in x and z, on a 2-D kinked terrain, synthesis contact model (dissertation Sec. 3.7)"
+  "Single-wheel test rig: one rigid wheel carrying a carriage that is free in x and z, on a 2-D kinked terrain; contact by the synthesis model (dissertation Sec. 3.7), TerRA (Sec. 3.6) or Bekker-Wong (Sec. 3.5.2)"
+
+  /* Contact models (parameter contact_model):
+     0  synthesis model (3.67)-(3.69), (3.85): spring-damper normal force,
+        tanh of the slip velocity; starts in static equilibrium (default; the
+        numbers are those of the model before the soil models were added).
+     1  TerRA (3.41)-(3.66), package TerRA: elasto-plastic normal force with
+        hysteresis, slip-sinkage, outward sinkage rate, shear-length traction,
+        passive earth-pressure resistance under a PI law with anti-windup.
+     2  Bekker-Wong (3.32)-(3.40), package BekkerWong: stresses integrated over
+        the contact patch by 16-point Gauss-Legendre; the normal force carries a
+        damper bw_d_damp*d_dot so that the wheel settles on the sinkage its load
+        gives; the drive axis feels the shear moment (sigma is radial).
+     The soil models start with the wheel at rest, its rim h_drop above the
+     ground (the drop of Sec. 3.6.3). The five TerRA states stay 0 for the other
+     models; the other models' expensive terms are not evaluated.
+
+     TerRA as implemented (reading of the printed equations):
+     - signs: d_out >= 0 is an outward rate, subtracted from the peak and the
+       non-effective sinkage rates ((3.58), (3.59) with the minus the text
+       describes); F_x is the force on the wheel, F_tr*tanh(v_sl/k_v) minus the
+       limited resistance ((3.66) prints the force on the ground);
+     - the hysteresis (3.43)/(3.59) is a continuous state d_peak; the force uses
+       the peak in effect max(d_peak, d_eff), and on the virgin curve
+       der(d_peak) = max(der(d_eff), 0) + (d_eff - d_peak)/terra_T_peak (the
+       second term removes integration drift);
+     - (3.57) and (3.58): the remaining outward rate fades out as d_nEff -> 0
+       (terra_d_guard), so d_nEff stays >= 0; (3.53) is 0 below d*;
+     - (3.48) is gated by contact and sets in over terra_F_ramp of spring force
+       (a touchdown would otherwise be a force step that RK4 integrates to
+       first order only); slip-sinkage and the shear length grow only in
+       contact;
+     - (3.63): tau_max*w*x_e = F_N*tan(phi) + c*w*l (sigma = F_N/(w*l)); the
+       printed second case has a sign slip in its last term (-exp(-j_m/k_j)
+       for +exp(-j_m/k_j), which makes both cases meet at x_m = x_e);
+     - (3.62): the target (v/v_sl)*j_m with |v_sl| >= terra_v_min, not below 0.
+       j_m grows without bound under steady slip and x_m lags its ramp by
+       T_xm*v, so slip and sinkage settle with a tail fading like T_xm/t.
+
+     TerRA parameter set: the dissertation's set ([Bar18]) is not available.
+     A loose, dry, cohesionless sand, tuned on this rig until the behaviour of
+     Sec. 3.6.3 appeared (tests/test_terramechanics.py checks it):
+     - virgin curve k_s*d^k_exp = Bekker's rigid-wheel load-sinkage law
+       W = (3 - n)*(k_c + b*k_phi)*sqrt(2*r)/3 * d^((2n+1)/2) for Wong's dry sand
+       (n = 1.1, k_c = 0.99 kN/m^2.1, k_phi = 1528.43 kN/m^3.1, the set of
+       contact_model = 2) on this wheel (r = 0.125 m, b = 0.12 m): k_exp = 1.6,
+       k_s = 58394, so d* = 25.4 mm, next to the Bekker-Wong model's 25.1 mm;
+     - elastic layer k_el = 2e5 N/m, the order of Wong's unloading stiffness of
+       sand (k_u = A_u*d, A_u = 503 MN/m^4, over a 0.12 m x 0.17 m patch at
+       d = 30 mm: 3e5 N/m): a 1-2 mm elastic layer, the rest of a drop plastic;
+     - phi = 28 deg (the synthesis model's sand-sand angle), c = 0 (dry loose
+       sand is cohesionless, as (3.54) assumes), rho = 1500 kg/m^3 (loose sand);
+     - k_j = 40 mm: Wong's 25 mm for loose sand belongs to (3.34) along a rim;
+       on TerRA's straight patch 40 mm gives the slow traction build-up of
+       Fig. 3.9 (the wheel spins at about 80 % slip for 0.5 s before it moves);
+     - (3.64) is printed per unit width; b_res = 1 m uses it as printed (Rankine
+       pressure on the 0.12 m rim alone would be 8 times smaller; the bulldozed
+       pile and the 3-D wedge make up part of that). b_res sets the balance of
+       Sec. 3.6.3, from a steady-state analysis of the model: F_res(d*) = 13 N;
+       the resistance after the drop (30 N at 38 mm) holds the wheel until the
+       traction is built up; on level ground the wheel rolls at 16 % slip, on
+       8 deg at 35 % with at most 13 N of traction to spare, on 20 deg the
+       traction falls short by at least 24 N at every slip;
+     - slip-sinkage k_sls,max = 0.15 (15 mm of sinkage per 100 mm of slip
+       length), linear (k_sls,exp = 1), vanishing at k_sls,0 = 80 mm, about
+       2/3 of the radius; more of it removes the 8 deg equilibrium;
+     - damping ratio k_d = 0.2 of (3.48): less lets the stiff elastic layer,
+       undamped when unloading, ring for seconds after the drop; more damps the
+       drop before it compacts the soil;
+     - T_xm = 1 s, k_v = 5 mm/s (below the 5-30 mm/s slip velocities of the
+       run), PI k_P = 20 s/m, k_I = 10 1/s, k_aw = 1: stable with RK4 at 1 ms;
+     - drop height h_drop = 50 mm: 38 mm of sinkage after the drop, 1.5 d*. */
 
   // Wheel and carriage
   parameter Real r_wheel(unit="m") = 0.125 "Wheel radius";
@@ -13,6 +84,50 @@ model SingleWheelRig
   parameter Real phi_SS(unit="rad") = 0.488692190558412 "Sand-sand friction angle (28 deg)";
   parameter Real k_vx(unit="s/m") = 10 "Slip-velocity scaling of the longitudinal tanh";
 
+  // Contact model selection
+  parameter Integer contact_model = 0 "Contact model: 0 = synthesis model (3.67)-(3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40)";
+  parameter Real b_wheel(unit="m") = 0.12 "Wheel width (ExoMars wheel), for the soil models";
+  parameter Real h_drop(unit="m") = 0.05 "Soil models: height of the rim above the ground at t = 0 (released at rest)";
+
+  // TerRA (contact_model = 1), loose dry sand; reasons in the comment at the top
+  parameter Real terra_k_s = 58394 "TerRA virgin-curve coefficient k_s (3.44) [N/m^k_exp]: Bekker rigid-wheel law for Wong's dry sand";
+  parameter Real terra_k_exp(unit="1") = 1.6 "TerRA virgin-curve exponent k_exp (3.44): (2n+1)/2 for n = 1.1";
+  parameter Real terra_k_el(unit="N/m") = 2e5 "TerRA elastic-layer stiffness k_el (3.45), (3.47)";
+  parameter Real terra_k_d(unit="1") = 0.2 "TerRA damping ratio k_d of (3.48) (applied to 2*sqrt(k_s*m_load), k_s in its own units)";
+  parameter Real terra_phi(unit="rad") = 0.488692190558412 "TerRA internal friction angle phi (28 deg): tau_max (3.33), (3.54), (3.64)";
+  parameter Real terra_coh(unit="Pa") = 0 "TerRA cohesion c (3.33), (3.64): dry loose sand";
+  parameter Real terra_rho(unit="kg/m3") = 1500 "TerRA soil density rho (3.64): loose sand";
+  parameter Real terra_k_j(unit="m") = 0.04 "TerRA shear deformation modulus k_j (3.63)";
+  parameter Real terra_T_xm(unit="s") = 1 "TerRA time constant T of the shear-point filter (3.62)";
+  parameter Real terra_k_v(unit="m/s") = 0.005 "TerRA slip-velocity stretch k_v of the traction tanh (3.66)";
+  parameter Real terra_k_sls_max(unit="1") = 0.15 "TerRA maximum slip-sinkage coefficient k_sls,max (3.51)";
+  parameter Real terra_k_sls_0(unit="m") = 0.08 "TerRA total sinkage k_sls,0 at which slip-sinkage stops (3.51)";
+  parameter Real terra_k_sls_exp(unit="1") = 1 "TerRA slip-sinkage exponent k_sls,exp (3.51)";
+  parameter Real terra_b_res(unit="m") = 1 "TerRA width of the passive earth pressure (3.64) (printed per unit width; 1 m uses it as printed)";
+  parameter Real terra_k_P(unit="s/m") = 20 "TerRA resistance PI proportional gain k_P (3.65)";
+  parameter Real terra_k_I(unit="1/s") = 10 "TerRA resistance PI integral gain k_I (3.65)";
+  parameter Real terra_k_aw(unit="1") = 1 "TerRA resistance PI anti-windup gain k_aw (3.65)";
+  parameter Real terra_T_peak(unit="s") = 0.005 "TerRA regularization: time constant pulling d_peak onto d_eff on the virgin curve (integration drift)";
+  parameter Real terra_d_guard(unit="m") = 1e-4 "TerRA regularization: d_nEff below which the outward rate (3.58) fades out, keeping d_nEff >= 0";
+  parameter Real terra_v_min(unit="m/s") = 1e-4 "TerRA regularization: floor of |v_sl| in the shear-point target (3.62)";
+  parameter Real terra_l_min(unit="m") = 1e-3 "TerRA regularization: floor of the contact length in divisions (3.53), (3.63)";
+  parameter Real terra_F_ramp(unit="N") = 10 "TerRA regularization: spring force over which the damping (3.48) sets in at touchdown (else a force step of k_d*2*sqrt(k_s*m)*v_impact)";
+  parameter Real terra_d_star(unit="m") = (m_load*g/terra_k_s)^(1/terra_k_exp) "TerRA minimum sinkage d* (3.52), derived";
+  parameter Real terra_tan_phi(unit="1") = tan(terra_phi) "tan(phi), derived";
+  parameter Real terra_K_pass(unit="1") = tan(0.785398163397448 + 0.5*terra_phi) "tan(pi/4 + phi/2) of (3.64), derived";
+  parameter Real terra_c_damp(unit="N.s/m") = terra_k_d*2*sqrt(terra_k_s*m_load) "TerRA damping coefficient k_d*2*sqrt(k_s*m) of (3.48), derived";
+
+  // Bekker-Wong (contact_model = 2): Wong's dry sand (Land Locomotion Lab), [Won08] Table 2.3
+  parameter Real bw_n(unit="1") = 1.1 "Bekker sinkage exponent n (3.32)";
+  parameter Real bw_k_c = 990 "Bekker cohesive modulus k_c (3.32) [N/m^(n+1)]";
+  parameter Real bw_k_phi = 1528430 "Bekker frictional modulus k_phi (3.32) [N/m^(n+2)]";
+  parameter Real bw_coh(unit="Pa") = 1040 "Cohesion c (3.33)";
+  parameter Real bw_phi(unit="rad") = 0.488692190558412 "Angle of internal friction phi (28 deg) (3.33)";
+  parameter Real bw_k_j(unit="m") = 0.025 "Shear deformation modulus k_j (3.34): 2.5 cm for loose sand [Won08]";
+  parameter Real bw_d_damp(unit="N.s/m") = 800 "Vertical damper in the normal force (about critical for the 10 kN/m tangent stiffness at the static sinkage and m_load)";
+  parameter Real bw_v_eps(unit="m/s") = 0.005 "Regularization speed of slip, rolling and compaction direction";
+  parameter Real bw_F_ramp(unit="N") = 10 "Normal force of (3.35) over which the damper sets in at touchdown (else a force step of bw_d_damp*v_impact)";
+
   // Terrain
   parameter Real alpha_0(unit="rad") = 0 "Slope angle before kink 1";
   parameter Real alpha_1(unit="rad") = 0 "Slope angle between kink 1 and kink 2";
@@ -20,6 +135,9 @@ model SingleWheelRig
   parameter Real x_kink1(unit="m") = 1e3 "Position of kink 1";
   parameter Real x_kink2(unit="m") = 2e3 "Position of kink 2";
   parameter Real w_kink(unit="m") = 0.02 "Transition length of each rounded kink";
+  parameter Real tan_alpha_0(unit="1") = tan(alpha_0) "tan(alpha_0), derived";
+  parameter Real tan_alpha_1(unit="1") = tan(alpha_1) "tan(alpha_1), derived";
+  parameter Real tan_alpha_2(unit="1") = tan(alpha_2) "tan(alpha_2), derived";
 
   // Drive
   parameter Integer drive_mode = 0 "Drive mode: 0 = torque input T_cmd, 1 = PI rate servo on omega_cmd";
@@ -31,8 +149,8 @@ model SingleWheelRig
   parameter Real x_start(unit="m") = 0 "Initial horizontal wheel centre position";
   parameter Real vx_start(unit="m/s") = 0 "Initial horizontal velocity";
   parameter Real omega_start(unit="rad/s") = 0 "Initial wheel rate";
-  parameter Real z_start(unit="m") = Terrain.height(x_start, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink) + r_wheel - m_load*g/k_s
-    "Initial wheel centre height: vertical penetration m_load*g/k_s below the rim-on-ground height (exact on flat ground)";
+  parameter Real z_start(unit="m") = Terrain.height(x_start, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink) + r_wheel - (if contact_model == 0 then m_load*g/k_s else -h_drop)
+    "Initial wheel centre height: synthesis model vertical penetration m_load*g/k_s below the rim-on-ground height (exact on flat ground); soil models h_drop above it";
 
   input Real T_cmd(unit="N.m", start=0) "Drive torque command (drive_mode = 0)";
   input Real omega_cmd(unit="rad/s", start=0) "Wheel rate command (drive_mode = 1)";
@@ -50,61 +168,163 @@ model SingleWheelRig
   output Real z_ground(unit="m") "Terrain height under the wheel centre";
   output Real beta(unit="rad") "Ground slope angle at the wheel";
   output Real T_drive(unit="N.m") "Actual (limited) drive torque";
+  output Real sinkage_eff(unit="m") "Effective sinkage d_eff (3.41): TerRA's compaction sinkage, the whole sinkage for the other models";
+  output Real sinkage_nEff(unit="m") "Non-effective (slip-) sinkage d_nEff (3.41): TerRA only, else 0";
 
   Real xi(unit="rad", start=0, fixed=true) "Servo integrator state, integral of omega_cmd - omega";
 
+  // TerRA states (0 for the other contact models)
+  Real d_nEff(unit="m", start=0, fixed=true) "TerRA non-effective sinkage d_nEff (3.58)";
+  Real d_peak(unit="m", start=0, fixed=true) "TerRA peak sinkage d_peak (3.43), (3.59)";
+  Real j_m(unit="m", start=0, fixed=true) "TerRA shear length j_m, integral of the slip velocity (3.61)";
+  Real x_m(unit="m", start=0, fixed=true) "TerRA shear point x_m (3.62)";
+  Real s_res(unit="N.m", start=0, fixed=true) "TerRA integrator of the resistance PI law (3.65)";
+
   // Local variables: the dynamics read only these. Each output above is an alias
   // of one of them (rumoca 0.9.13 evaluates outputs before locals and may freeze
-  // the if-branch of a function call that defines an output; see fmus/modelica/README.md).
+  // the if-branch of a function call that defines an output; see README.md,
+  // "Modelling rules"). The outputs are copies "y = 1.0*local": with them
+  // rumoca's equation order is a dependency order and one evaluation pass
+  // suffices (plain aliases pulled the aliased locals ahead of their inputs).
   Real ground_slope(unit="1") "Ground slope dz_g/dx under the wheel";
   Real ground_height(unit="m") "Terrain height z_g under the wheel centre";
   Real ground_angle(unit="rad") "Ground slope angle beta";
+  Real cos_beta(unit="1") "cos(beta) = 1/sqrt(1 + slope^2)";
+  Real sin_beta(unit="1") "sin(beta) = slope*cos(beta)";
   Real penetration(unit="m") "Sinkage d along the ground normal (3.67)";
   Real penetration_rate(unit="m/s") "Sinkage rate d_dot (3.68)";
-  Real normal_force(unit="N") "Normal contact force (3.69)";
   Real tangential_speed(unit="m/s") "Contact point velocity v_t along the ground tangent";
-  Real slip_velocity(unit="m/s") "Slip velocity omega*r - v_t (3.84)";
-  Real longitudinal_force(unit="N") "Longitudinal contact force along the ground tangent (3.85)";
+  Real slip_velocity(unit="m/s") "Slip velocity omega*r - v_t (3.84), (3.50)";
+  Real normal_force(unit="N") "Normal contact force (3.69), (3.49), (3.35)";
+  Real longitudinal_force(unit="N") "Longitudinal contact force along the ground tangent (3.85), (3.66), (3.35)";
+  Real contact_torque(unit="N.m") "Torque of the contact forces about the drive axis, against the drive";
   Real omega_error(unit="rad/s") "Wheel rate error omega_cmd - omega";
   Real T_selected(unit="N.m") "Drive torque before the actuator limit";
   Real drive_torque(unit="N.m") "Actual (limited) drive torque";
+  Real effective_sinkage(unit="m") "Effective sinkage d_eff (3.41)";
+  Real slip_sinkage(unit="m") "Non-effective sinkage d_nEff (3.41)";
+
+  // TerRA locals (contact_model = 1; the expensive ones are 0 otherwise)
+  Real terra_on(unit="1") "1 when contact_model = 1, else 0";
+  Real terra_d_eff(unit="m") "Effective sinkage d - d_nEff (3.41)";
+  Real terra_top(unit="m") "Peak sinkage in effect max(d_peak, d_eff): beyond the peak the virgin curve holds";
+  Real terra_F_peak(unit="N") "Peak force (3.44)";
+  Real terra_layer(unit="m") "Elastic layer Delta_el (3.47)";
+  Real terra_F_spring(unit="N") "Spring force (3.45) with d_pl = d_peak - Delta_el (3.46)";
+  Real terra_contact(unit="1") "1 while the spring force is positive, else 0";
+  Real terra_length(unit="m") "Contact length l (3.55)";
+  Real terra_d_sls(unit="m/s") "Slip-sinkage rate (3.51)";
+  Real terra_d_out(unit="m/s") "Outward sinkage rate (3.53)";
+  Real terra_d_out_peak(unit="m/s") "Peak share of the outward rate (3.57)";
+  Real terra_d_nEff_rate(unit="m/s") "Rate of the non-effective sinkage (3.56), (3.58)";
+  Real terra_d_eff_rate(unit="m/s") "Effective sinkage rate (3.42)";
+  Real terra_d_peak_rate(unit="m/s") "Peak sinkage rate (3.43), (3.59)";
+  Real terra_F_damp(unit="N") "Damping force (3.48)";
+  Real terra_F_N(unit="N") "Normal force (3.49)";
+  Real terra_F_tr(unit="N") "Traction force magnitude (3.63)";
+  Real terra_F_res_max(unit="N") "Maximum resistance force (3.64)";
+  Real terra_F_res_pi(unit="N") "Resistance PI law (3.65)";
+  Real terra_F_res(unit="N") "Limited resistance force (3.66)";
+  Real terra_F_x(unit="N") "Longitudinal force on the wheel (3.66)";
+  Real terra_x_m_target(unit="m") "Target of the shear-point filter (3.62)";
+
+  // Bekker-Wong locals (contact_model = 2; 0 otherwise)
+  Real bw_i_slip(unit="1") "Slip (3.38), regularized";
+  Real bw_roll(unit="1") "Rolling factor tanh(omega*r/v_eps)";
+  Real bw_travel(unit="1") "Travel factor tanh(v_t/v_eps)";
+  Real bw_F_z(unit="N") "Normal force of (3.35)";
+  Real bw_F_N(unit="N") "Normal force with the damper";
+  Real bw_F_x(unit="N") "Drawbar pull of (3.35)";
+  Real bw_M(unit="N.m") "Shear moment about the axle";
 
 equation
-  // Terrain under the contact point (x, z - r_wheel)
-  ground_slope = Terrain.slope(x, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink);
-  ground_height = Terrain.height(x, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink);
+  // Terrain under the wheel centre
+  ground_slope = RigKinematics.slope(x, tan_alpha_0, tan_alpha_1, tan_alpha_2, x_kink1, x_kink2, w_kink);
+  ground_height = RigKinematics.height(x, tan_alpha_0, tan_alpha_1, tan_alpha_2, x_kink1, x_kink2, w_kink);
   ground_angle = atan(ground_slope);
+  cos_beta = 1/sqrt(1 + ground_slope*ground_slope);
+  sin_beta = ground_slope*cos_beta;
 
-  // Contact
-  penetration = cos(ground_angle)*(ground_height - (z - r_wheel)); // (3.67)
-  penetration_rate = cos(ground_angle)*(ground_slope*vx - vz); // (3.68)
-  normal_force = WheelGroundContact.normalForce(penetration, penetration_rate, k_s, k_d); // (3.69)
-  tangential_speed = vx*cos(ground_angle) + vz*sin(ground_angle);
-  slip_velocity = omega*r_wheel - tangential_speed; // (3.84)
-  longitudinal_force = WheelGroundContact.longitudinalForce(normal_force, slip_velocity, phi_SS, k_vx); // (3.85)
+  // Contact geometry and kinematics
+  penetration = cos_beta*(ground_height - (z - r_wheel)); // (3.67)
+  penetration_rate = cos_beta*(ground_slope*vx - vz); // (3.68)
+  tangential_speed = vx*cos_beta + vz*sin_beta;
+  slip_velocity = omega*r_wheel - tangential_speed; // (3.84), (3.50)
+
+  // TerRA (3.41)-(3.66)
+  terra_on = noEvent(if contact_model == 1 then 1 else 0);
+  terra_d_eff = penetration - d_nEff; // (3.41)
+  terra_top = max(d_peak, terra_d_eff);
+  terra_F_peak = noEvent(if contact_model == 1 then TerRA.peakForce(terra_top, terra_k_s, terra_k_exp) else 0); // (3.44)
+  terra_layer = terra_F_peak/terra_k_el; // (3.47)
+  terra_F_spring = max(terra_k_el*(terra_d_eff - (terra_top - terra_layer)), 0); // (3.45), (3.46)
+  terra_contact = noEvent(if terra_F_spring > 0 then 1 else 0);
+  terra_length = noEvent(if contact_model == 1 then TerRA.contactLength(penetration, r_wheel) else 0); // (3.55)
+  terra_d_sls = noEvent(if terra_F_spring > 0 then TerRA.slipSinkageRate(penetration, slip_velocity, terra_k_sls_max, terra_k_sls_0, terra_k_sls_exp) else 0); // (3.51)
+  terra_d_out = TerRA.outwardRate(penetration, terra_d_star, terra_length, tangential_speed, ground_slope, terra_tan_phi, terra_l_min); // (3.52)-(3.54)
+  terra_d_out_peak = TerRA.peakShare(d_peak, terra_d_eff, terra_layer)*terra_d_out; // (3.57)
+  terra_d_nEff_rate = terra_d_sls - (terra_d_out - terra_d_out_peak)*min(max(d_nEff, 0)/terra_d_guard, 1); // (3.56), (3.58)
+  terra_d_eff_rate = penetration_rate - terra_d_nEff_rate; // (3.42)
+  terra_d_peak_rate = noEvent(if terra_d_eff >= d_peak then max(terra_d_eff_rate, 0) + (terra_d_eff - d_peak)/terra_T_peak else -terra_d_out_peak); // (3.43), (3.59)
+  terra_F_damp = min(terra_F_spring/terra_F_ramp, 1)*terra_c_damp*max(terra_d_eff_rate, 0); // (3.48), set in over terra_F_ramp
+  terra_F_N = max(terra_F_spring + terra_F_damp, 0); // (3.49)
+  terra_F_tr = noEvent(if contact_model == 1 then (terra_F_N*terra_tan_phi + terra_coh*b_wheel*terra_length)*TerRA.tractionShare(j_m, x_m, max(terra_length, terra_l_min), terra_k_j) else 0); // (3.33), (3.63)
+  terra_F_res_max = TerRA.passiveResistance(penetration, terra_rho, g, terra_K_pass, terra_coh, terra_b_res); // (3.64)
+  terra_F_res_pi = terra_k_P*(tangential_speed*terra_F_res_max + terra_k_I*s_res); // (3.65)
+  terra_F_res = min(max(terra_F_res_pi, -terra_F_res_max), terra_F_res_max); // (3.66)
+  terra_F_x = noEvent(if contact_model == 1 then terra_F_tr*tanh(slip_velocity/terra_k_v) - terra_F_res else 0); // (3.66), on the wheel, positive forward
+  terra_x_m_target = TerRA.shearPointTarget(tangential_speed, slip_velocity, j_m, terra_v_min); // (3.62)
+  der(d_nEff) = terra_on*terra_d_nEff_rate; // (3.58)
+  der(d_peak) = terra_on*terra_d_peak_rate; // (3.59)
+  der(j_m) = terra_on*terra_contact*slip_velocity; // (3.61)
+  der(x_m) = terra_on*(terra_x_m_target - x_m)/terra_T_xm; // (3.62)
+  der(s_res) = terra_on*(tangential_speed*terra_F_res_max - (terra_F_res_pi - terra_F_res)/(terra_k_P*terra_k_aw)); // (3.65)
+
+  // Bekker-Wong (3.32)-(3.40)
+  bw_i_slip = BekkerWong.slipRatio(slip_velocity, omega*r_wheel, tangential_speed, bw_v_eps); // (3.38)
+  bw_roll = noEvent(if contact_model == 2 then tanh(omega*r_wheel/bw_v_eps) else 0);
+  bw_travel = noEvent(if contact_model == 2 then tanh(tangential_speed/bw_v_eps) else 0);
+  bw_F_z = noEvent(if contact_model == 2 then BekkerWong.normalForce(penetration, bw_i_slip, bw_roll, bw_travel, r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0); // (3.35)
+  bw_F_x = noEvent(if contact_model == 2 then BekkerWong.drawbarPull(penetration, bw_i_slip, bw_roll, bw_travel, r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0); // (3.35)
+  bw_M = noEvent(if contact_model == 2 then BekkerWong.shearMoment(penetration, bw_i_slip, bw_roll, bw_travel, r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0);
+  bw_F_N = noEvent(if penetration > 0 then max(bw_F_z + min(bw_F_z/bw_F_ramp, 1)*bw_d_damp*penetration_rate, 0) else 0);
+
+  // Contact forces of the selected model
+  normal_force = noEvent(if contact_model == 1 then terra_F_N
+    else if contact_model == 2 then bw_F_N
+    else WheelGroundContact.normalForce(penetration, penetration_rate, k_s, k_d)); // (3.69), (3.49), (3.35)
+  longitudinal_force = noEvent(if contact_model == 1 then terra_F_x
+    else if contact_model == 2 then bw_F_x
+    else WheelGroundContact.longitudinalForce(normal_force, slip_velocity, phi_SS, k_vx)); // (3.85), (3.66), (3.35)
+  contact_torque = noEvent(if contact_model == 2 then bw_M else r_wheel*longitudinal_force);
+  effective_sinkage = noEvent(if contact_model == 1 then terra_d_eff else penetration);
+  slip_sinkage = noEvent(if contact_model == 1 then d_nEff else 0);
 
   // Carriage: tangent (cos beta, sin beta), normal (-sin beta, cos beta)
   der(x) = vx;
   der(z) = vz;
-  m_load*der(vx) = longitudinal_force*cos(ground_angle) - normal_force*sin(ground_angle) - F_resist;
-  m_load*der(vz) = longitudinal_force*sin(ground_angle) + normal_force*cos(ground_angle) - m_load*g;
+  m_load*der(vx) = longitudinal_force*cos_beta - normal_force*sin_beta - F_resist;
+  m_load*der(vz) = longitudinal_force*sin_beta + normal_force*cos_beta - m_load*g;
 
   // Wheel
-  I_drive*der(omega) = drive_torque - r_wheel*longitudinal_force; // (3.27)
+  I_drive*der(omega) = drive_torque - contact_torque; // (3.27)
 
   // Drive: PI rate servo or torque input, then the actuator limit
   omega_error = omega_cmd - omega;
-  der(xi) = omega_error;
+  der(xi) = 1.0*omega_error;
   T_selected = noEvent(if drive_mode == 1 then K_p*omega_error + K_i*xi else T_cmd);
   drive_torque = noEvent(min(max(T_selected, -T_max), T_max));
 
-  // Outputs
-  z_ground = ground_height;
-  beta = ground_angle;
-  sinkage = penetration;
-  F_N = normal_force;
-  v_sl = slip_velocity;
-  F_x = longitudinal_force;
-  T_drive = drive_torque;
+  // Outputs: copies "y = 1.0*local" (a plain alias "y = local" makes rumoca
+  // 0.9.13 evaluate the local, and what it reads, before its inputs)
+  z_ground = 1.0*ground_height;
+  beta = 1.0*ground_angle;
+  sinkage = 1.0*penetration;
+  F_N = 1.0*normal_force;
+  v_sl = 1.0*slip_velocity;
+  F_x = 1.0*longitudinal_force;
+  T_drive = 1.0*drive_torque;
+  sinkage_eff = 1.0*effective_sinkage;
+  sinkage_nEff = 1.0*slip_sinkage;
 
 end SingleWheelRig;
