@@ -29,6 +29,9 @@ from controller.atc2 import Atc2Controller  # noqa: E402
 from controller.base import Controller  # noqa: E402
 from controller.icr import IcrController  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from bench_single_wheel_rig import summary  # noqa: E402
+
 NOMINAL = ROOT / "scenarios" / "nominal.toml"
 
 
@@ -70,11 +73,6 @@ def step_ns(controller: Controller, params: dict, u: np.ndarray) -> np.ndarray:
         controller.diagnostic_values()
         samples[tick] = clock() - start
     return samples
-
-
-def summary(samples: np.ndarray) -> dict[str, float]:
-    return {"median_us": float(np.median(samples)) / 1e3,
-            "p99_us": float(np.percentile(samples, 99)) / 1e3}
 
 
 def nominal_rtf(controller: str) -> float:
