@@ -39,7 +39,7 @@ from cosim.rover_start import equilibrium_parameters  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_single_wheel_rig import empty_loop_ns, summary  # noqa: E402
+from bench_single_wheel_rig import empty_loop_ns, summary, timed_steps_ns  # noqa: E402
 from bench_single_wheel_rig import plant_step_ns as rig_step_ns  # noqa: E402
 
 SUBSTEPS = (2.5e-4, 5e-4)
@@ -62,17 +62,8 @@ def drive_inputs() -> list[float]:
 
 def rover_step_ns(fmu: Path, n: int, substep: float) -> np.ndarray:
     """RoverPlant per-step cost: set 24 inputs, doStep 1 ms, read 108 outputs."""
-    clock = time.perf_counter_ns
-    samples = np.empty(n, dtype=np.int64)
     inputs = drive_inputs()
-    with FmuPlant(fmu, 1e-3, drive_parameters(fmu, substep)) as plant:
-        for tick in range(n):
-            start = clock()
-            plant.set_inputs(inputs)
-            plant.step(tick)
-            plant.outputs()
-            samples[tick] = clock() - start
-    return samples
+    return timed_steps_ns(fmu, drive_parameters(fmu, substep), n, lambda tick: inputs)
 
 
 def real_time_factor(fmu: Path, seconds: float, substep: float) -> dict[str, float]:

@@ -36,19 +36,26 @@ def empty_loop_ns(n: int) -> np.ndarray:
     return samples
 
 
-def plant_step_ns(fmu: Path, n: int) -> np.ndarray:
-    """Duration (ns) of set-inputs + doStep + get-outputs, per tick, on the rig run."""
+def timed_steps_ns(fmu: Path, parameters: dict, n: int, inputs_at) -> np.ndarray:
+    """Duration (ns) of set-inputs + doStep + get-outputs per tick, as the orchestrator pays
+    it; ``inputs_at(tick)`` gives the input vector (computed outside the timed part)."""
     clock = time.perf_counter_ns
     samples = np.empty(n, dtype=np.int64)
-    with FmuPlant(fmu, 1e-3, RIG_PARAMETERS) as plant:
+    with FmuPlant(fmu, 1e-3, parameters) as plant:
         for tick in range(n):
-            inputs = [0.0, 0.5 if tick >= 2000 else 0.0, 10.0]
+            inputs = inputs_at(tick)
             start = clock()
             plant.set_inputs(inputs)
             plant.step(tick)
             plant.outputs()
             samples[tick] = clock() - start
     return samples
+
+
+def plant_step_ns(fmu: Path, n: int) -> np.ndarray:
+    """Per-tick cost on the rig run (0.5 rad/s from tick 2000, 10 N)."""
+    return timed_steps_ns(fmu, RIG_PARAMETERS, n,
+                          lambda tick: [0.0, 0.5 if tick >= 2000 else 0.0, 10.0])
 
 
 def summary(samples: np.ndarray) -> dict[str, float]:

@@ -32,7 +32,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -41,7 +40,7 @@ from cosim.single_wheel_rig import CONTACT_MODELS, rig_parameters  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_single_wheel_rig import empty_loop_ns, summary  # noqa: E402
+from bench_single_wheel_rig import empty_loop_ns, summary, timed_steps_ns  # noqa: E402
 
 SUBSTEPS = (1e-3, 2.5e-4)
 DRIVE_START = 2000   # tick of the 0.5 rad/s step
@@ -68,18 +67,8 @@ def whole_run(fmu: Path, contact_model: int, substep: float, seconds: float) -> 
 
 def tick_cost(fmu: Path, contact_model: int, substep: float, n: int) -> dict[str, float]:
     """Per-tick cost as the orchestrator pays it: set inputs, doStep, read all outputs."""
-    clock = time.perf_counter_ns
-    samples = np.empty(n, dtype=np.int64)
     parameters = {**rig_parameters(contact_model), "cosim.substep": substep}
-    with FmuPlant(fmu, 1e-3, parameters) as plant:
-        for tick in range(n):
-            inputs = rig_inputs(tick)
-            start = clock()
-            plant.set_inputs(inputs)
-            plant.step(tick)
-            plant.outputs()
-            samples[tick] = clock() - start
-    result = summary(samples)
+    result = summary(timed_steps_ns(fmu, parameters, n, rig_inputs))
     result["rtf"] = 1e3 / result["median_us"]
     return result
 

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bb2_geometry import BOGIE_PIVOTS, N_WHEELS, ROVER_MASS, WHEEL_BOGIE
-from .kinematics import bogie_rotations, relative_jacobians
+from .kinematics import bogie_rotations, cross, relative_jacobians
 from .rover_level import G, rpy_matrix
 
 _WHEELS = np.arange(N_WHEELS)
@@ -53,20 +53,13 @@ def _constant_rows() -> np.ndarray:
 _A_CONST = _constant_rows()
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for a (n, 3), b (3,) (np.cross costs ~30 us per call here)."""
-    return np.stack([a[:, 1] * b[2] - a[:, 2] * b[1],
-                     a[:, 2] * b[0] - a[:, 0] * b[2],
-                     a[:, 0] * b[1] - a[:, 1] * b[0]], axis=1)
-
-
 def balance_equations(R_0r: np.ndarray, q_b: np.ndarray, mass: float = ROVER_MASS, g: float = G,
                       bogie_points: np.ndarray = BOGIE_PIVOTS) -> tuple[np.ndarray, np.ndarray]:
     """A (9, 9), b (9,) of (3.70), (3.71), (3.73), (3.74) for A x = b, x = [F_g,b (3), F_g,c (6)]
     (N, positive up). R_0r = ^0R_r (2.14); bogie_points (3, 3) r_bj|r (m, rover frame)."""
     e = R_0r[2]                                                  # ^re_z0 = ^rR_0 [0 0 1]' (3.72)
     A = _A_CONST.copy()
-    A[4:6, 0:3] = R_0r[:2] @ _cross(np.asarray(bogie_points, dtype=float), e).T   # (3.73)
+    A[4:6, 0:3] = R_0r[:2] @ cross(np.asarray(bogie_points, dtype=float), e).T   # (3.73)
     own = relative_jacobians(q_b)[_WHEELS, :, WHEEL_BOGIE]      # (6, 3): a_j x (r_ci - p_j)
     A[6 + WHEEL_BOGIE, 3 + _WHEELS] = own @ e                   # (3.74)
     b = np.zeros(9)

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bb2_geometry import ROVER_INERTIA, ROVER_MASS
-from .kinematics import rover_force_map
+from .kinematics import cross, rover_force_map
 
 G = 9.81  # m/s^2, (3.11)
 A_G = np.array([0.0, 0.0, -G])  # ^0a_g (3.11)
@@ -55,11 +55,6 @@ def rpy_matrix(theta_r) -> np.ndarray:
     return np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
                      [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
                      [-st, ct * sf, ct * cf]])
-
-
-def cross(a, b) -> np.ndarray:
-    """a x b of two 3-vectors; complex-safe (np.cross costs ~30 us per call)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def rate_matrix(theta_r) -> np.ndarray:

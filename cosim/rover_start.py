@@ -39,6 +39,8 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
+from controller.rover_level import rpy_matrix  # 0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)
+
 #: the start parameters this module computes, in the order of the unknowns
 UNKNOWNS = ("z_start", "roll_start", "pitch_start", "qb_start[1]", "qb_start[2]", "qb_start[3]")
 #: nominal height of the rover frame origin above the contact points (geometry note)
@@ -179,11 +181,3 @@ class _Evaluator:
         self._fmu.terminate()
         self._fmu.freeInstance()
         shutil.rmtree(self._unzipped, ignore_errors=True)
-
-
-def rpy_matrix(rpy) -> np.ndarray:
-    """0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)."""
-    (cr, cp, cy), (sr, sp, sy) = np.cos(rpy), np.sin(rpy)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])

@@ -109,14 +109,22 @@ def derivatives(p: RigParameters, state: np.ndarray, T_cmd: float, omega_cmd: fl
 
 def simulate(p: RigParameters, initial: np.ndarray, n_ticks: int, step_size: float,
              inputs: Callable[[int], tuple[float, float, float]]) -> np.ndarray:
-    """States at the ticks 0..n_ticks (rows), inputs ``(T_cmd, omega_cmd, F_resist)``.
+    """States at the ticks 0..n_ticks (rows), inputs ``(T_cmd, omega_cmd, F_resist)``."""
+    return integrate_held(lambda y, held: derivatives(p, y, *held), initial, n_ticks,
+                          step_size, inputs)
+
+
+def integrate_held(rhs: Callable[[np.ndarray, tuple], np.ndarray], initial: np.ndarray,
+                   n_ticks: int, step_size: float, inputs: Callable[[int], tuple],
+                   method: str = "DOP853", rtol: float = 1e-12, atol: float = 1e-12) -> np.ndarray:
+    """States at ticks 0..n_ticks of y' = rhs(y, inputs(tick)), inputs held over each tick.
 
     ``inputs(tick)`` is held over ``[tick, tick + 1) * step_size``; the
-    integration restarts only where the inputs change, so DOP853 steps freely
+    integration restarts only where the inputs change, so the solver steps freely
     within each constant stretch and reports the ticks by dense output.
     """
     held = [inputs(k) for k in range(n_ticks)]
-    states = np.empty((n_ticks + 1, 6))
+    states = np.empty((n_ticks + 1, len(initial)))
     states[0] = initial
     start = 0
     while start < n_ticks:
@@ -124,10 +132,9 @@ def simulate(p: RigParameters, initial: np.ndarray, n_ticks: int, step_size: flo
         while end < n_ticks and held[end] == held[start]:
             end += 1
         ticks = np.arange(start, end + 1)
-        solution = solve_ivp(lambda t, y: derivatives(p, y, *held[start]),
+        solution = solve_ivp(lambda t, y: rhs(y, held[start]),
                              (start * step_size, end * step_size), states[start],
-                             method="DOP853", rtol=1e-12, atol=1e-12,
-                             t_eval=ticks * step_size)
+                             method=method, rtol=rtol, atol=atol, t_eval=ticks * step_size)
         if not solution.success:
             raise RuntimeError(solution.message)
         states[start + 1:end + 1] = solution.y.T[1:]

@@ -25,7 +25,7 @@ import dataclasses
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import quad, solve_ivp
+from scipy.integrate import quad
 
 import single_wheel_rig_reference as rig
 
@@ -281,23 +281,8 @@ def simulate(p: rig.RigParameters, soil, initial: np.ndarray, n_ticks: int, step
              inputs: Callable[[int], tuple[float, float, float]], rtol: float = 1e-10,
              atol: float = 1e-12, method: str = "DOP853") -> np.ndarray:
     """States at ticks 0..n_ticks, inputs held over each tick (as single_wheel_rig_reference)."""
-    held = [inputs(k) for k in range(n_ticks)]
-    states = np.empty((n_ticks + 1, len(initial)))
-    states[0] = initial
-    start = 0
-    while start < n_ticks:
-        end = start + 1
-        while end < n_ticks and held[end] == held[start]:
-            end += 1
-        ticks = np.arange(start, end + 1)
-        solution = solve_ivp(lambda t, y: derivatives(p, soil, y, *held[start]),
-                             (start * step_size, end * step_size), states[start],
-                             method=method, rtol=rtol, atol=atol, t_eval=ticks * step_size)
-        if not solution.success:
-            raise RuntimeError(solution.message)
-        states[start + 1:end + 1] = solution.y.T[1:]
-        start = end
-    return states
+    return rig.integrate_held(lambda y, held: derivatives(p, soil, y, *held), initial, n_ticks,
+                              step_size, inputs, method=method, rtol=rtol, atol=atol)
 
 
 def rk4(p: rig.RigParameters, soil, initial: np.ndarray, n_ticks: int, step_size: float,
