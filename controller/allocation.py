@@ -20,7 +20,7 @@ import dataclasses
 
 import numpy as np
 
-from .allocation_matrix import allocation_matrix, decompose
+from .allocation_matrix import allocation_matrix, decompose, row_space
 from .nullspace import ContinuousNullSpace
 from .traction_optimizer import DEFAULT_TAU, DEFAULT_UPDATE_EVERY, TractionOptimizer, traction_usage
 
@@ -65,17 +65,30 @@ class Allocation:
     def step(self, u_tilde: np.ndarray, q_b: np.ndarray, F_N: np.ndarray, tick: int) -> np.ndarray:
         u_tilde, F_N = np.asarray(u_tilde, dtype=float), np.asarray(F_N, dtype=float)
         G = allocation_matrix(q_b)                                  # (4.11)
-        svd = decompose(G)
-        F_ls = svd.pinv() @ u_tilde                                 # (4.43)
-        N = self.nullspace.update(svd.null_basis())                 # (4.44)
+        rows = row_space(G)
+        G_pinv, N = self._pinv_and_null_basis(rows)
+        F_ls = G_pinv @ u_tilde                                     # (4.43)
         rho = self.optimizer.step(F_ls, N, F_N, tick)               # (4.47)
         F_T = F_ls + N @ rho                                        # (4.45)
         self.diagnostics = AllocationDiagnostics(
             F_ls=F_ls, F_T=F_T, rho=rho,
             rho_target=(self.optimizer.rho_target if self.optimizer.enabled else np.zeros(N.shape[1])),
             zeta=traction_usage(F_T, F_N), zeta_ls=traction_usage(F_ls, F_N),
-            rank=svd.rank, condition_number=svd.condition_number,
+            rank=rows.rank, condition_number=rows.condition_number,
             residual=float(np.linalg.norm(G @ F_T - u_tilde)),     # (4.46)
             optimized=self.optimizer.updated,
             optimizer_failed=self.optimizer.updated and self.optimizer.failed)
         return F_T
+
+    def _pinv_and_null_basis(self, rows) -> tuple[np.ndarray, np.ndarray]:
+        """G_a^+ (4.42) and the continuous null-space basis (4.44): from the Gram matrix and
+        by projection while G_a has full rank, else (or if the projection loses rank) from
+        the SVD with the Procrustes alignment."""
+        if rows.full_rank:
+            G_pinv = rows.pinv()
+            try:
+                return G_pinv, self.nullspace.follow(rows.G, G_pinv)
+            except np.linalg.LinAlgError:
+                pass
+        svd = decompose(rows.G)
+        return svd.pinv(), self.nullspace.update(svd.null_basis())

@@ -11,8 +11,12 @@ It is the F_x, F_y, T_z rows of J_F,T^T, i.e. of ``kinematics.rover_force_map``
 (J_F^T (3.9)) restricted to the x and y columns of every wheel (4.6), (4.11).
 Wheel order 1 LF, 2 LM, 3 LR, 4 RR, 5 RM, 6 RF; SI units (N, N m).
 
-One SVD per tick serves the pseudo-inverse (4.43), the null space (4.44), the
-rank and the condition number: ``decompose`` returns it.
+On the 1 kHz path no SVD is needed: ``RowSpace`` takes the 3 x 3 Gram matrix
+G_a G_a^T, whose eigenvalues are the squared singular values (rank and
+condition number) and whose inverse gives the pseudo-inverse of a full-row-rank
+G_a, G_a^+ = G_a^T (G_a G_a^T)^-1 (4.42); the null space then follows by
+projection (``nullspace.ContinuousNullSpace.follow``). ``decompose`` (the full
+SVD) serves the rank-deficient case and the analysis.
 """
 
 from __future__ import annotations
@@ -74,6 +78,45 @@ class Decomposition:
         right singular vectors of the nine zero singular values. Not continuous in q_b:
         see ``nullspace.ContinuousNullSpace``."""
         return self.Vt[N_VIRTUAL:].T
+
+
+@dataclasses.dataclass(frozen=True)
+class RowSpace:
+    """G_a (3, 12) with the singular values from its Gram matrix, s = sqrt(eig(G_a G_a^T))."""
+
+    G: np.ndarray
+    gram: np.ndarray
+    s: np.ndarray       # (3,) descending
+
+    @property
+    def rank_tolerance(self) -> float:
+        """As ``Decomposition.rank_tolerance``; the Gram route resolves singular values down
+        to about sqrt(eps) s_max, so rank loss is declared below 1e-6 s_max as well."""
+        return float(self.s[0]) * max(N_TANGENTIAL * np.finfo(float).eps, 1e-6)
+
+    @property
+    def rank(self) -> int:
+        return int(np.count_nonzero(self.s > self.rank_tolerance))
+
+    @property
+    def full_rank(self) -> bool:
+        return self.rank == N_VIRTUAL
+
+    @property
+    def condition_number(self) -> float:
+        """s_max / s_min (inf if rank deficient); see ``Decomposition.condition_number``."""
+        return float(self.s[0] / self.s[-1]) if self.full_rank else float("inf")
+
+    def pinv(self) -> np.ndarray:
+        """G_a^+ = G_a^T (G_a G_a^T)^-1 (12, 3) of a full-row-rank G_a (4.42)."""
+        return np.linalg.solve(self.gram, self.G).T
+
+
+def row_space(G_a: np.ndarray) -> RowSpace:
+    """G_a with its Gram matrix and singular values (no SVD)."""
+    gram = G_a @ G_a.T
+    s = np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[::-1], 0.0))
+    return RowSpace(G_a, gram, s)
 
 
 def decompose(G_a: np.ndarray) -> Decomposition:

@@ -36,10 +36,12 @@ class DerivativeFilter:
         self._state = None
 
     def step(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Filtered value, first and second derivative at this sample, then advance."""
+        """Filtered value, first and second derivative at this sample, then advance:
+        x_(k+1) = A_d x_k + B_d u_k over all channels at once (one 3 x 3 product)."""
         u = np.asarray(u, dtype=float)
         if self._state is None:
             self._state = np.stack([u, np.zeros_like(u), np.zeros_like(u)])
-        out = tuple(x.copy() for x in self._state)
-        self._state = np.tensordot(self._Ad, self._state, axes=1) + np.multiply.outer(self._Bd, u)
-        return out
+        state = self._state      # replaced below, never written: its rows can be returned
+        self._state = (self._Ad @ state.reshape(3, -1) + self._Bd[:, None] * u.reshape(1, -1)
+                       ).reshape(state.shape)
+        return state[0], state[1], state[2]

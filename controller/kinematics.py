@@ -38,11 +38,14 @@ def skew(v: np.ndarray) -> np.ndarray:
     return S
 
 
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis (np.cross costs ~15 us on (6, 3) arrays; this ~2 us)."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+    """a x b over the last axis: (a_y b_z - a_z b_y, a_z b_x - a_x b_z, a_x b_y - a_y b_x),
+    as four cyclic permutations (np.cross costs ~15 us on (6, 3) arrays; this ~3 us)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.take(_NEXT, -1) * b.take(_PREV, -1) - a.take(_PREV, -1) * b.take(_NEXT, -1)
 
 
 _K = skew(_AXES)        # Rodrigues' constant parts for the fixed bogie axes
@@ -76,7 +79,7 @@ class RoverKinematics:
     @functools.cached_property
     def contact_positions(self) -> np.ndarray:
         """r_ci|r(q_b) (6, 3) in the rover frame, the translation of ^rT_ci (3.2)."""
-        return _PIVOTS + np.einsum("nij,nj->ni", self.bogie_rotations, _LEG)
+        return _PIVOTS + (self.bogie_rotations @ _LEG[:, :, None])[:, :, 0]
 
     @functools.cached_property
     def relative_jacobians(self) -> np.ndarray:
@@ -116,6 +119,7 @@ class RoverKinematics:
 
 
 _last: RoverKinematics | None = None
+_last_key = b""
 
 
 def at(q_b: np.ndarray) -> RoverKinematics:
@@ -125,10 +129,11 @@ def at(q_b: np.ndarray) -> RoverKinematics:
     the allocation all ask for the same configuration; the functions below go
     through this one-entry cache, so each quantity is computed once per tick.
     """
-    global _last
+    global _last, _last_key
     q_b = np.asarray(q_b, dtype=float)
-    if _last is None or not np.array_equal(_last.q_b, q_b):
-        _last = RoverKinematics(q_b.copy())
+    key = q_b.tobytes()                 # exact equality, ~20 times cheaper than np.array_equal
+    if _last is None or _last_key != key:
+        _last, _last_key = RoverKinematics(q_b.copy()), key
     return _last
 
 

@@ -14,7 +14,9 @@ origins ``r_bj|r`` and the six contact forces ``F_g,ci``. Nine linear equations:
   ``a_j`` the joint axis = bogie z axis); with ``a . (r x e) = e . (a x r)`` the
   coefficients are ``e_z0 . J_i,rel`` (3.3).
 
-The normal force along the contact normal (the s_i z axis, zero contact angle)
+The nine equations decouple: (3.70) and (3.73) involve the bogie forces only (a 3 x 3
+solve), then (3.71) and (3.74) split each bogie force between its two wheels in closed
+form. The normal force along the contact normal (the s_i z axis, zero contact angle)
 is ``F_N,i = cos(beta_i) F_g,ci = <e_z0, e_zci> F_g,ci`` (3.76).
 
 The split is statically determinate and fixed by *where the bogie loads are
@@ -38,40 +40,39 @@ from .bb2_geometry import BOGIE_PIVOTS, N_WHEELS, ROVER_MASS, WHEEL_BOGIE
 from .kinematics import bogie_rotations, cross, relative_jacobians
 from .rover_level import G, rpy_matrix
 
-_WHEELS = np.arange(N_WHEELS)
+_BOGIE_PAIRS = np.array([np.flatnonzero(WHEEL_BOGIE == j) for j in range(3)])
+"""(3, 2) the two wheels of each bogie, in wheel order."""
 
 
-def _constant_rows() -> np.ndarray:
-    """Rows (3.70) and (3.71) of the 9 x 9 matrix; unknowns [F_g,b1..3, F_g,c1..6]."""
-    A = np.zeros((9, 9))
-    A[0, 0:3] = 1.0                              # (3.70)
-    A[1 + np.arange(3), np.arange(3)] = 1.0      # (3.71)
-    A[1 + WHEEL_BOGIE, 3 + _WHEELS] = -1.0
-    return A
-
-
-_A_CONST = _constant_rows()
-
-
-def balance_equations(R_0r: np.ndarray, q_b: np.ndarray, mass: float = ROVER_MASS, g: float = G,
-                      bogie_points: np.ndarray = BOGIE_PIVOTS) -> tuple[np.ndarray, np.ndarray]:
-    """A (9, 9), b (9,) of (3.70), (3.71), (3.73), (3.74) for A x = b, x = [F_g,b (3), F_g,c (6)]
-    (N, positive up). R_0r = ^0R_r (2.14); bogie_points (3, 3) r_bj|r (m, rover frame)."""
+def _bogie_forces(R_0r: np.ndarray, mass: float, g: float, bogie_points: np.ndarray) -> np.ndarray:
+    """F_g,b (3,) from (3.70) and (3.73), which involve the bogie forces only: A F_g,b =
+    [m g, 0, 0] with A = [1 1 1; a_1; a_2], so F_g,b = m g (a_1 x a_2) / (1 . (a_1 x a_2))
+    (Cramer's rule: the first column of A^-1)."""
     e = R_0r[2]                                                  # ^re_z0 = ^rR_0 [0 0 1]' (3.72)
-    A = _A_CONST.copy()
-    A[4:6, 0:3] = R_0r[:2] @ cross(np.asarray(bogie_points, dtype=float), e).T   # (3.73)
-    own = relative_jacobians(q_b)[_WHEELS, :, WHEEL_BOGIE]      # (6, 3): a_j x (r_ci - p_j)
-    A[6 + WHEEL_BOGIE, 3 + _WHEELS] = own @ e                   # (3.74)
-    b = np.zeros(9)
-    b[0] = mass * g
-    return A, b
+    a = R_0r[:2] @ cross(np.asarray(bogie_points, dtype=float), e).T   # (3.73)
+    n = cross(a[0], a[1])
+    return (mass * g / n.sum()) * n                              # (3.70)
+
+
+def _contact_forces(F_b: np.ndarray, R_0r: np.ndarray, q_b: np.ndarray) -> np.ndarray:
+    """F_g,c (6,): each bogie's force split between its two wheels by (3.71) and (3.74),
+    c_1 F_1 + c_2 F_2 = 0 with F_1 + F_2 = F_b and c_i = (a_j x (r_ci - p_j)) . ^re_z0."""
+    own = relative_jacobians(q_b)[np.arange(N_WHEELS), :, WHEEL_BOGIE]   # (6, 3) (3.3)
+    c = (own @ R_0r[2])[_BOGIE_PAIRS]                                  # (3, 2) of (3.74)
+    F_c = np.empty(N_WHEELS)
+    F_c[_BOGIE_PAIRS[:, 0]] = F_b * c[:, 1] / (c[:, 1] - c[:, 0])       # (3.71), (3.74)
+    F_c[_BOGIE_PAIRS[:, 1]] = F_b * c[:, 0] / (c[:, 0] - c[:, 1])
+    return F_c
 
 
 def gravity_direction_forces(theta_r, q_b, mass: float = ROVER_MASS, g: float = G,
                              bogie_points: np.ndarray = BOGIE_PIVOTS) -> tuple[np.ndarray, np.ndarray]:
-    """(F_g,b (3,), F_g,c (6,)) in N along e_z0 (up), the solution of (3.70)-(3.74)."""
-    x = np.linalg.solve(*balance_equations(rpy_matrix(theta_r), q_b, mass, g, bogie_points))
-    return x[:3], x[3:]
+    """(F_g,b (3,), F_g,c (6,)) in N along e_z0 (up), the solution of (3.70)-(3.74);
+    bogie_points (3, 3) r_bj|r (m, rover frame)."""
+    R_0r = rpy_matrix(np.asarray(theta_r, dtype=float))
+    q_b = np.asarray(q_b, dtype=float)
+    F_b = _bogie_forces(R_0r, mass, g, bogie_points)
+    return F_b, _contact_forces(F_b, R_0r, q_b)
 
 
 def estimate_normal_forces(theta_r, q_b, mass: float = ROVER_MASS, g: float = G,
@@ -79,10 +80,9 @@ def estimate_normal_forces(theta_r, q_b, mass: float = ROVER_MASS, g: float = G,
     """F_N,i,quasiStatic = cos(beta_i) F_g,ci (6,) in N (3.76), wheel order 1 LF .. 6 RF.
 
     theta_r = [phi, theta, psi] (rad, (3.10)); q_b (3,) rad; cos(beta_i) = ^re_z0 . (s_i z axis).
-    One 9 x 9 ``np.linalg.solve`` per call.
     """
     q_b = np.asarray(q_b, dtype=float)
     R_0r = rpy_matrix(np.asarray(theta_r, dtype=float))
-    x = np.linalg.solve(*balance_equations(R_0r, q_b, mass, g, bogie_points))
+    F_c = _contact_forces(_bogie_forces(R_0r, mass, g, bogie_points), R_0r, q_b)
     cos_beta = bogie_rotations(q_b)[:, :, 2] @ R_0r[2]          # <e_z0, e_zci> in the rover frame
-    return cos_beta * x[3:]
+    return cos_beta * F_c

@@ -62,7 +62,7 @@ def objective(rho: np.ndarray, F_ls: np.ndarray, N: np.ndarray, F_N: np.ndarray)
 def traction_usage(F_T: np.ndarray, F_N: np.ndarray) -> np.ndarray:
     """zeta_i = ||F_ci,T||_2 / F_N,i (6,) of (5.6), for stacked s-frame forces F_T (12,);
     F_N clipped to MIN_NORMAL_FORCE as in (4.47)."""
-    return np.linalg.norm(np.reshape(F_T, (-1, 2)), axis=1) / np.maximum(F_N, MIN_NORMAL_FORCE)
+    return np.hypot(F_T[0::2], F_T[1::2]) / np.maximum(F_N, MIN_NORMAL_FORCE)
 
 
 def minimize_closed_form(F_ls: np.ndarray, N: np.ndarray, F_N: np.ndarray) -> np.ndarray:

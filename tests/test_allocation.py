@@ -6,7 +6,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 from scipy.optimize import minimize
 
 from controller.allocation import Allocation

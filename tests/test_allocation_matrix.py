@@ -72,3 +72,22 @@ def test_pseudo_inverse_and_null_basis(q_b):
     N = d.null_basis()
     assert N.shape == (12, am.N_DOF)
     assert np.max(np.abs(G @ N)) < 1e-12 and np.max(np.abs(N.T @ N - np.eye(9))) < 1e-12
+
+
+@pytest.mark.parametrize("q_b", Q_B)
+def test_row_space_matches_the_svd(q_b):
+    """The 1 kHz path's Gram-matrix route: singular values (1e-12 relative) and pseudo-inverse
+    (1e-12) equal the SVD's; full rank, same rank and condition number."""
+    G = am.allocation_matrix(q_b)
+    rows, d = am.row_space(G), am.decompose(G)
+    assert np.max(np.abs(rows.s - d.s)) < 1e-12 * d.s[0]
+    assert np.max(np.abs(rows.pinv() - d.pinv())) < 1e-12
+    assert rows.full_rank and rows.rank == d.rank == 3
+    assert abs(rows.condition_number - d.condition_number) < 1e-10 * d.condition_number
+
+
+def test_row_space_sees_a_lost_row():
+    G = am.allocation_matrix(np.zeros(3))
+    G[2] = 0.5 * G[0] + 2.0 * G[1]
+    rows = am.row_space(G)
+    assert rows.rank == 2 and not rows.full_rank and rows.condition_number == float("inf")

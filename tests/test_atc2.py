@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from controller.atc2 import COMMANDS, DIAGNOSTICS, SENSORS, Atc2Controller
 from controller import registry

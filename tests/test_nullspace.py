@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
+from scipy.linalg import polar
 from scipy.stats import ortho_group
 
 from controller.allocation_matrix import allocation_matrix, decompose
-from controller.nullspace import ContinuousNullSpace, align, procrustes_rotation
+from controller.nullspace import ContinuousNullSpace, align, orthonormal_polar, procrustes_rotation
 
 RNG = np.random.default_rng(5)
 
@@ -93,3 +95,44 @@ def test_first_basis_is_aligned_with_the_reference_and_reset_restarts():
     tracker.reset()
     assert tracker.basis is None
     assert np.max(np.abs(tracker.update(N_raw) - N)) < 1e-12
+
+
+def followed(q_path: np.ndarray) -> list[np.ndarray]:
+    """``follow`` (projection and polar factor, no SVD) along the path."""
+    tracker = ContinuousNullSpace(reference=decompose(allocation_matrix(np.zeros(3))).null_basis())
+    out = []
+    for q in q_path:
+        G = allocation_matrix(q)
+        out.append(tracker.follow(G, np.linalg.pinv(G)))
+    return out
+
+
+def test_follow_gives_the_procrustes_basis_without_svd():
+    """polar(P N_prev) = the Procrustes-aligned SVD basis: along 1000 ticks of the path
+    (series branch) and from the q_b = 0 reference to a start 0.5 rad away (eigh branch),
+    1e-12; the followed bases span the null space orthonormally (1e-12)."""
+    q_path = np.vstack([[0.4, -0.5, 0.3], path(1000)])
+    for q, a, b in zip(q_path, followed(q_path), tracked(q_path, scramble=True)):
+        assert np.max(np.abs(a - b)) < 1e-12
+        assert np.max(np.abs(allocation_matrix(q) @ a)) < 1e-12
+        assert np.max(np.abs(a.T @ a - np.eye(9))) < 1e-12
+
+
+def test_orthonormal_polar_branches_against_scipy():
+    """Both branches against scipy.linalg.polar (1e-14): a perturbation inside the series
+    limit and one far outside."""
+    base = ortho_group.rvs(12, random_state=RNG)[:, :9]
+    for size in (1e-8, 1e-1):
+        A = base + size * RNG.normal(size=base.shape)
+        assert np.max(np.abs(orthonormal_polar(A) - polar(A)[0])) < 1e-14
+
+
+def test_follow_refuses_a_projection_that_loses_rank():
+    """A row space that contains a direction of the previous basis collapses its projection:
+    LinAlgError, so that the allocation falls back to the SVD basis."""
+    ref = decompose(allocation_matrix(np.zeros(3))).null_basis()
+    G = np.vstack([allocation_matrix(np.zeros(3))[:2], ref[:, 0]])
+    tracker = ContinuousNullSpace(reference=ref)
+    with pytest.raises(np.linalg.LinAlgError):
+        tracker.follow(G, np.linalg.pinv(G))
+    assert tracker.basis is None
