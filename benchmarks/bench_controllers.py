@@ -4,9 +4,13 @@ Each controller is stepped in this process on the same recorded-like sensor
 sequence (a rover creeping forward at 0.03 m/s on gently moving bogies, with
 the nominal reference), timing ``step`` plus ``diagnostic_values`` as the
 controller session does every tick. The empty step is a controller whose
-``step`` returns a constant vector, measured right before. With ``--nominal``
-the full nominal scenario (200 s) also runs with ICR and with ATC2 over
-ZeroMQ (each controller in its own process), and their ``rtf_total`` is printed.
+``step`` returns a constant vector, measured right before. For ATC2 the cost
+of the optimization (4.47) amortized over its N = 100 ticks is (mean step on
+the update ticks - median step) / N, with the closed-form solver (default)
+and with scipy's trust-exact (the dissertation's fmincon counterpart). With
+``--nominal`` the full nominal scenario (200 s) also runs with ICR over
+ZeroMQ and with ATC2 over ZeroMQ and over shm (each controller in its own
+process), and their ``rtf_total`` is printed.
 
 Usage: ``python benchmarks/bench_controllers.py [--ticks N] [--nominal] [--json]``
 """
@@ -75,13 +79,19 @@ def step_ns(controller: Controller, params: dict, u: np.ndarray) -> np.ndarray:
     return samples
 
 
-def nominal_rtf(controller: str) -> float:
+def amortized_optimization_us(samples: np.ndarray, every: int = 100) -> float:
+    """(mean step on the ticks that recompute rho* - median step) / N, in us."""
+    update = samples[::every][1:]          # tick 0 also starts the filters
+    return float((update.mean() - np.median(samples)) / every / 1e3)
+
+
+def nominal_rtf(controller: str, transport: str) -> float:
     from cosim.orchestrator import run_scenario
     from cosim.scenario import load_scenario
     from fmus.build import build_fmu
     scenario = load_scenario(NOMINAL, [f'controller.name="{controller}"', "controller.params={}"])
     with tempfile.TemporaryDirectory() as out:
-        run_scenario(scenario, build_fmu("RoverPlant"), Path(out), transport="zmq")
+        run_scenario(scenario, build_fmu("RoverPlant"), Path(out), transport=transport)
         return json.loads((Path(out) / "run.json").read_text())["timing"]["rtf_total"]
 
 
@@ -93,26 +103,33 @@ def main() -> int:
     args = parser.parse_args()
     cases = [("empty", EmptyController(), {}, "icr"), ("icr", IcrController(), {}, "icr"),
              ("atc2", Atc2Controller(), {}, "atc2"),
-             ("atc2 rho=0", Atc2Controller(), {"optimize": False}, "atc2")]
+             ("atc2 rho=0", Atc2Controller(), {"optimize": False}, "atc2"),
+             ("atc2 scipy", Atc2Controller(), {"solver": "scipy"}, "atc2")]
     result = {}
     for name, controller, params, layout in cases:
         width = 9 if layout == "icr" else len(Atc2Controller.inputs)
-        result[name] = summary(step_ns(controller, params, sensors(args.ticks, width, layout)))
+        samples = step_ns(controller, params, sensors(args.ticks, width, layout))
+        result[name] = summary(samples)
+        if "optimize" not in params and layout == "atc2":
+            result[name]["optimization_amortized_us"] = amortized_optimization_us(samples)
     empty = result["empty"]["median_us"]
     for name in result:
         result[name]["ratio_to_empty"] = result[name]["median_us"] / empty
     if args.nominal:
-        result["nominal_rtf_total"] = {c: nominal_rtf(c) for c in ("icr", "atc2")}
+        result["nominal_rtf_total"] = {f"{c} over {t}": nominal_rtf(c, t)
+                                       for c, t in (("icr", "zmq"), ("atc2", "zmq"), ("atc2", "shm"))}
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
     print(f"Controller step cost over {args.ticks} ticks (step + diagnostics)")
     for name, r in result.items():
         if name != "nominal_rtf_total":
+            amortized = (f"   (4.47) amortized {r['optimization_amortized_us']:6.2f} us"
+                         if "optimization_amortized_us" in r else "")
             print(f"  {name:11s}: median {r['median_us']:8.1f} us   p99 {r['p99_us']:8.1f} us   "
-                  f"{r['ratio_to_empty']:7.0f} x empty")
+                  f"{r['ratio_to_empty']:7.0f} x empty{amortized}")
     for name, rtf in result.get("nominal_rtf_total", {}).items():
-        print(f"  nominal scenario (200 s) with {name} over ZeroMQ: rtf_total {rtf:.1f}")
+        print(f"  nominal scenario (200 s) with {name}: rtf_total {rtf:.2f}")
     return 0
 
 

@@ -83,13 +83,14 @@ class Atc2Controller(Controller):
 
     def reset(self, params: Mapping[str, Any], dt: float) -> None:
         """Parameters (all optional): ``optimize`` (bool, rho = 0 when false), ``update_every``
-        (ticks), ``rho_tau`` (s), ``k_r0``, ``k_rI`` (3,), ``windup_threshold`` (N, N, N m),
+        (ticks), ``rho_tau`` (s), ``solver`` ("closed-form" or "scipy", for (4.47)), ``k_r0``, ``k_rI`` (3,), ``windup_threshold`` (N, N, N m),
         ``force_filter_omega`` and ``velocity_filter_omega`` (rad/s, Section 4.5/4.6 filters)."""
         self.dt = dt
         self.rover = RoverLevelController(params.get("k_r0", K_R0), params.get("k_rI", K_RI),
                                           windup_threshold=params.get("windup_threshold", WINDUP_THRESHOLD))
         self.allocation = Allocation(dt, int(params.get("update_every", 100)),
-                                     float(params.get("rho_tau", 0.1)), bool(params.get("optimize", True)))
+                                     float(params.get("rho_tau", 0.1)), bool(params.get("optimize", True)),
+                                     str(params.get("solver", "closed-form")))
         self.wheels = WheelLevelController()
         self.force_filter = DerivativeFilter(float(params.get("force_filter_omega", 50.0)), dt)
         self.velocity_filter = DerivativeFilter(float(params.get("velocity_filter_omega", 50.0)), dt)
@@ -120,8 +121,7 @@ class Atc2Controller(Controller):
         """u~* of the last tick less the rover forces the wheels achieve now (4.13)."""
         if self._u_tilde is None:
             return None
-        x = np.column_stack([states, self.wheels.T_drive])
-        achieved = wheel_ground_model.output(x, v_c, F_N).reshape(-1)            # (4.48)
+        achieved = wheel_ground_model.output(states, v_c, F_N).reshape(-1)       # (4.48)
         return self._u_tilde - allocation_matrix(q_b) @ achieved                 # (4.13)
 
     def _record(self, F_N: np.ndarray) -> None:

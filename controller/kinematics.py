@@ -59,12 +59,10 @@ def axis_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
     return np.eye(3) + s * K + (1 - c) * (K @ K)
 
 
-class RoverKinematics:
-    """All Section 3.2 quantities at one bogie configuration, each computed once.
-
-    Build one per tick (or use ``at(q_b)``) and share it between the
-    normal force estimate, the rover level and the allocation.
-    """
+class ChainKinematics:
+    """The Section 3.2 quantities at one bogie configuration, along the chain: Rodrigues'
+    formula for each bogie rotation, then (3.2)-(3.5). The definition; ``RoverKinematics``
+    evaluates the same quantities from coefficients fitted to this class."""
 
     def __init__(self, q_b: np.ndarray):
         self.q_b = np.asarray(q_b, dtype=float)
@@ -82,11 +80,17 @@ class RoverKinematics:
         return _PIVOTS + (self.bogie_rotations @ _LEG[:, :, None])[:, :, 0]
 
     @functools.cached_property
+    def bogie_levers(self) -> np.ndarray:
+        """a_j x (r_ci - p_j) (6, 3): contact-point velocity per unit rate of the wheel's own
+        bogie j, rover frame (the non-zero column of J_i,rel (3.3))."""
+        return cross(_AXES, self.contact_positions - _PIVOTS)
+
+    @functools.cached_property
     def relative_jacobians(self) -> np.ndarray:
-        """J_i,rel(q_b) (6, 3, 3): v_ci|r = J_i,rel qd_b (3.3); column j is a_j x (r_ci - p_j)
+        """J_i,rel(q_b) (6, 3, 3): v_ci|r = J_i,rel qd_b (3.3); column j is ``bogie_levers``
         for the wheel's own bogie j, zero otherwise."""
         J = np.zeros((N_WHEELS, 3, 3))
-        J[_WHEELS, :, WHEEL_BOGIE] = cross(_AXES, self.contact_positions - _PIVOTS)
+        J[_WHEELS, :, WHEEL_BOGIE] = self.bogie_levers
         return J
 
     @functools.cached_property
@@ -102,6 +106,64 @@ class RoverKinematics:
     def contact_jacobians(self) -> np.ndarray:
         """J_ci(q_b) = ^siR_r J_i,abs (6, 3, 9): contact velocity in the non-steered s-frame (3.5)."""
         return np.matmul(self.bogie_rotations.transpose(0, 2, 1), self.absolute_jacobians)
+
+
+_QUANTITIES = (("bogie_rotations", (3, 3)), ("contact_positions", (3,)), ("bogie_levers", (3,)),
+               ("relative_jacobians", (3, 3)), ("absolute_jacobians", (3, 9)),
+               ("contact_jacobians", (3, 9)))
+
+
+def _harmonics(angle: np.ndarray) -> np.ndarray:
+    """[1, cos, sin, cos^2, sin cos] (..., 5) of ``angle``: a basis of the trigonometric
+    polynomials of degree 2 (cos 2a = 2 cos^2 - 1, sin 2a = 2 sin cos)."""
+    c, s = np.cos(angle), np.sin(angle)
+    h = np.empty(np.shape(angle) + (5,))
+    h[..., 0], h[..., 1], h[..., 2], h[..., 3], h[..., 4] = 1.0, c, s, c * c, s * c
+    return h
+
+
+def _fit_coefficients() -> tuple[np.ndarray, list[tuple[str, slice, tuple[int, ...]]]]:
+    """Coefficients (6, 5, n_values) of every ``ChainKinematics`` quantity in the harmonics
+    of the wheel's own bogie angle, and where each quantity sits in the value vector.
+
+    Each entry depends on the wheel's own bogie angle only, through ^rR_si (degree 1 in
+    cos, sin), r_ci|r (degree 1) and products of two of them (degree 2), so a degree-2
+    trigonometric polynomial is exact: fitted at nine angles, checked to 1e-13."""
+    angles = np.linspace(-np.pi, np.pi, 9, endpoint=False)
+    samples = [ChainKinematics(np.full(3, a)) for a in angles]
+    layout, start = [], 0
+    for name, shape in _QUANTITIES:
+        size = int(np.prod(shape))
+        layout.append((name, slice(start, start + size), shape))
+        start += size
+    values = np.stack([np.concatenate([getattr(k, name).reshape(N_WHEELS, -1) for name, _ in _QUANTITIES],
+                                      axis=1) for k in samples])             # (9, 6, n_values)
+    H = _harmonics(angles)
+    C = np.linalg.lstsq(H, values.reshape(len(angles), -1), rcond=None)[0]
+    if np.max(np.abs(H @ C - values.reshape(len(angles), -1))) > 1e-13:
+        raise AssertionError("kinematics are not degree-2 trigonometric polynomials")
+    return C.reshape(5, N_WHEELS, -1).transpose(1, 0, 2).copy(), layout
+
+
+_COEFFICIENTS, _LAYOUT = _fit_coefficients()
+
+
+class RoverKinematics:
+    """All Section 3.2 quantities at one bogie configuration, computed together.
+
+    The attributes are those of ``ChainKinematics`` (``bogie_rotations``,
+    ``contact_positions``, ``bogie_levers``, ``relative_jacobians``,
+    ``absolute_jacobians``, ``contact_jacobians``), evaluated as one product of the harmonics of the
+    bogie angles with the fitted coefficients (~5 us instead of ~50 us along
+    the chain). Build one per tick (or use ``at(q_b)``) and share it between
+    the normal force estimate, the rover level and the allocation.
+    """
+
+    def __init__(self, q_b: np.ndarray):
+        self.q_b = np.asarray(q_b, dtype=float)
+        values = (_harmonics(self.q_b[WHEEL_BOGIE])[:, None, :] @ _COEFFICIENTS)[:, 0, :]
+        for name, where, shape in _LAYOUT:
+            setattr(self, name, values[:, where].reshape((N_WHEELS,) + shape))
 
     @functools.cached_property
     def force_map(self) -> np.ndarray:

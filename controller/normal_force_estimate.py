@@ -37,7 +37,8 @@ from __future__ import annotations
 import numpy as np
 
 from .bb2_geometry import BOGIE_PIVOTS, N_WHEELS, ROVER_MASS, WHEEL_BOGIE
-from .kinematics import bogie_rotations, cross, relative_jacobians
+from . import kinematics
+from .kinematics import bogie_rotations, cross
 from .rover_level import G, rpy_matrix
 
 _BOGIE_PAIRS = np.array([np.flatnonzero(WHEEL_BOGIE == j) for j in range(3)])
@@ -45,23 +46,25 @@ _BOGIE_PAIRS = np.array([np.flatnonzero(WHEEL_BOGIE == j) for j in range(3)])
 
 
 def _bogie_forces(R_0r: np.ndarray, mass: float, g: float, bogie_points: np.ndarray) -> np.ndarray:
-    """F_g,b (3,) from (3.70) and (3.73), which involve the bogie forces only: A F_g,b =
-    [m g, 0, 0] with A = [1 1 1; a_1; a_2], so F_g,b = m g (a_1 x a_2) / (1 . (a_1 x a_2))
-    (Cramer's rule: the first column of A^-1)."""
-    e = R_0r[2]                                                  # ^re_z0 = ^rR_0 [0 0 1]' (3.72)
-    a = R_0r[:2] @ cross(np.asarray(bogie_points, dtype=float), e).T   # (3.73)
-    n = cross(a[0], a[1])
-    return (mass * g / n.sum()) * n                              # (3.70)
+    """F_g,b (3,) from (3.70) and (3.73), which involve the bogie forces only.
+
+    With x_j, y_j the 0-frame x and y components of r_bj|r, (r_bj x e_z0) . e_x0 = y_j and
+    (r_bj x e_z0) . e_y0 = -x_j, so (3.73) reads sum_j y_j F_g,bj = sum_j x_j F_g,bj = 0:
+    the bogie loads are centred under the CoG. With (3.70), A = [1 1 1; y; -x] and by
+    Cramer's rule (first column of A^-1) F_g,b = m g (x x y) / (1 . (x x y))."""
+    xy = R_0r[:2] @ np.asarray(bogie_points, dtype=float).T     # (2, 3): x_j, y_j (3.72)
+    n = cross(xy[0], xy[1])
+    return (mass * g / n.sum()) * n                              # (3.70), (3.73)
 
 
 def _contact_forces(F_b: np.ndarray, R_0r: np.ndarray, q_b: np.ndarray) -> np.ndarray:
     """F_g,c (6,): each bogie's force split between its two wheels by (3.71) and (3.74),
-    c_1 F_1 + c_2 F_2 = 0 with F_1 + F_2 = F_b and c_i = (a_j x (r_ci - p_j)) . ^re_z0."""
-    own = relative_jacobians(q_b)[np.arange(N_WHEELS), :, WHEEL_BOGIE]   # (6, 3) (3.3)
-    c = (own @ R_0r[2])[_BOGIE_PAIRS]                                  # (3, 2) of (3.74)
+    c_1 F_1 + c_2 F_2 = 0 with F_1 + F_2 = F_b, so F_1 = F_b c_2 / (c_2 - c_1) and
+    F_2 = F_b c_1 / (c_1 - c_2), c_i = (a_j x (r_ci - p_j)) . ^re_z0."""
+    c = (kinematics.at(q_b).bogie_levers @ R_0r[2])[_BOGIE_PAIRS]    # (3, 2) of (3.74)
+    other = c[:, ::-1]
     F_c = np.empty(N_WHEELS)
-    F_c[_BOGIE_PAIRS[:, 0]] = F_b * c[:, 1] / (c[:, 1] - c[:, 0])       # (3.71), (3.74)
-    F_c[_BOGIE_PAIRS[:, 1]] = F_b * c[:, 0] / (c[:, 0] - c[:, 1])
+    F_c[_BOGIE_PAIRS] = F_b[:, None] * other / (other - c)            # (3.71), (3.74)
     return F_c
 
 

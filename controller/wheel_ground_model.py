@@ -93,7 +93,8 @@ def contact_forces(omega: np.ndarray, delta: np.ndarray, v_c: np.ndarray, F_N: n
 
 def output(x: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,
            p: WheelGroundParameters = DEFAULT_PARAMETERS) -> np.ndarray:
-    """y (n, 2) of (4.48): the contact forces rotated into s_i, ^siR_ci = (^ciR_si)^T."""
+    """y (n, 2) of (4.48): the contact forces rotated into s_i, ^siR_ci = (^ciR_si)^T; x (n, >= 2)
+    needs only its first two columns, omega and delta."""
     F_c = contact_forces(x[:, 0], x[:, 1], v_c, F_N, p)
     c, s = np.cos(x[:, 1]), np.sin(x[:, 1])
     y = np.empty_like(F_c)

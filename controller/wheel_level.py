@@ -54,23 +54,23 @@ sigma / (sigma^2 + lambda^2) is at most 1 / (2 sigma_0) per unit scaled input.""
 def solve_damped(V: np.ndarray, b: np.ndarray, scale: np.ndarray = INPUT_SCALE,
                  sigma_0: float = SIGMA_0, damping: float = DAMPING) -> tuple[np.ndarray, np.ndarray]:
     """u (n, 2) solving V u = b, V (n, 2, 2), b (n, 2), as the damped least squares above;
-    also sigma_min(V_s) (n,). Closed-form 2 x 2 algebra on the wheel axis, no loop."""
-    s1, s2 = float(scale[0]), float(scale[1])
-    a, c = V[:, 0, 0] * s1, V[:, 1, 0] * s1                 # V_s = V S = [[a, b_], [c, d]]
-    b_, d = V[:, 0, 1] * s2, V[:, 1, 1] * s2
-    g11, g22, g12 = a * a + c * c, b_ * b_ + d * d, a * b_ + c * d   # V_s^T V_s
+    also sigma_min(V_s) (n,). Stacked 2 x 2 algebra on the wheel axis, no loop."""
+    V_s = V * scale                                          # V S: columns scaled
+    V_sT = V_s.transpose(0, 2, 1)
+    gram = V_sT @ V_s                                        # V_s^T V_s
+    g11, g22, g12 = gram[:, 0, 0], gram[:, 1, 1], gram[:, 0, 1]
     half_trace, half_diff = 0.5 * (g11 + g22), 0.5 * (g11 - g22)
     sigma_min = np.sqrt(np.maximum(half_trace - np.hypot(half_diff, g12), 0.0))
     lam2 = damping**2 * np.maximum(1.0 - (sigma_min / sigma_0) ** 2, 0.0) if sigma_0 > 0 else 0.0
     # z = (V_s^T V_s + lambda^2 I)^-1 V_s^T b, which is V_s^-1 b for lambda = 0
-    g11, g22 = g11 + lam2, g22 + lam2
-    r1, r2 = a * b[:, 0] + c * b[:, 1], b_ * b[:, 0] + d * b[:, 1]
-    det = g11 * g22 - g12 * g12
-    det = np.where(det == 0.0, np.inf, det)                  # V = 0 (F_N = 0): u = 0
-    u = np.empty_like(b)
-    u[:, 0] = (g22 * r1 - g12 * r2) * (s1 / det)
-    u[:, 1] = (g11 * r2 - g12 * r1) * (s2 / det)
-    return u, sigma_min
+    r = (V_sT @ b[:, :, None])[:, :, 0]
+    a11, a22 = g11 + lam2, g22 + lam2
+    det = a11 * a22 - g12 * g12
+    det = np.where(det == 0.0, np.inf, det)                  # V = 0 without damping: u = 0
+    z = np.empty_like(b)
+    z[:, 0] = a22 * r[:, 0] - g12 * r[:, 1]
+    z[:, 1] = a11 * r[:, 1] - g12 * r[:, 0]
+    return z * (scale / det[:, None]), sigma_min
 
 
 def control_law(y_ref, dy_ref, ddy_ref, y, y_dot, w, V, k_0=K_0, k_1=K_1, **damped):

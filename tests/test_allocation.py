@@ -23,10 +23,12 @@ SLOPE_Q_B = np.array([0.05, -0.03, -0.08])
 
 def independent_optimum(q_b, u, F_N, start):
     """(4.47) as stated, over all twelve forces with the equality constraint G_a F = u
-    (SLSQP), without pseudo-inverse or null space."""
+    (SLSQP with analytic gradients), without pseudo-inverse or null space."""
     G = allocation_matrix(q_b)
+    w = np.repeat(1.0 / F_N**2, 2)
     J = lambda F: float(np.sum(np.sum(F.reshape(6, 2) ** 2, axis=1) / F_N**2))
-    res = minimize(J, start, method="SLSQP", constraints={"type": "eq", "fun": lambda F: G @ F - u},
+    res = minimize(J, start, jac=lambda F: 2.0 * w * F, method="SLSQP",
+                   constraints={"type": "eq", "fun": lambda F: G @ F - u, "jac": lambda F: G},
                    options={"ftol": 1e-15, "maxiter": 500})
     assert res.success, res.message
     return res.x

@@ -94,3 +94,13 @@ def test_rover_force_map_sums_forces_and_moments():
     wrench = kin.rover_force_map(np.zeros(3)) @ forces.reshape(-1)
     assert np.allclose(wrench[:3], forces.sum(axis=0), atol=1e-12)
     assert np.allclose(wrench[3:], np.cross(CONTACT_POINTS, forces).sum(axis=0), atol=1e-12)
+
+
+def test_fitted_quantities_equal_the_chain_over_the_whole_circle():
+    """``RoverKinematics`` (harmonics times fitted coefficients) against ``ChainKinematics``
+    (Rodrigues along the chain) for 200 random configurations in [-pi, pi]^3: every
+    quantity within 1e-13 (measured 7e-15)."""
+    for q_b in RNG.uniform(-np.pi, np.pi, (200, 3)):
+        fitted, chain = kin.RoverKinematics(q_b), kin.ChainKinematics(q_b)
+        for name, _, _ in kin._LAYOUT:
+            assert np.max(np.abs(getattr(fitted, name) - getattr(chain, name))) < 1e-13, name
