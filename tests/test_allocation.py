@@ -180,3 +180,24 @@ def test_cost_per_call():
     updating = median_us(lambda k: alloc.step(SLOPE_U, q(k), SLOPE_F_N, 100 * k), 300)
     print(f"Allocation.step median: {ordinary:.0f} us ordinary tick, {updating:.0f} us update tick")
     assert ordinary < 1000.0 and updating < 1000.0
+
+
+def test_rank_loss_falls_back_to_the_svd_and_is_reported(monkeypatch):
+    """A G_a whose yaw row depends on the force rows (rank 2): the Gram route cannot invert,
+    the allocation takes the SVD: finite forces, rank 2 and condition number inf in the
+    diagnostics, the least-squares realisation of u in the remaining row space (G F = the
+    projection of u onto range(G), 1e-9), and a nine-column orthonormal basis in null(G)."""
+    import controller.allocation as allocation_module
+    alloc = Allocation()
+    alloc.step(SLOPE_U, SLOPE_Q_B, SLOPE_F_N, 0)
+    G = allocation_matrix(SLOPE_Q_B)
+    G[2] = 0.5 * G[0] + 2.0 * G[1]
+    monkeypatch.setattr(allocation_module, "allocation_matrix", lambda q_b: G.copy())
+    F = alloc.step(SLOPE_U, SLOPE_Q_B, SLOPE_F_N, 1)
+    d = alloc.diagnostics
+    assert np.all(np.isfinite(F)) and d.rank == 2 and d.condition_number == float("inf")
+    U = np.linalg.svd(G)[0][:, :2]
+    assert np.max(np.abs(G @ d.F_ls - U @ (U.T @ SLOPE_U))) < 1e-9
+    N = alloc.nullspace.basis
+    assert N.shape == (12, 9) and np.max(np.abs(G @ N)) < 1e-12
+    assert np.max(np.abs(N.T @ N - np.eye(9))) < 1e-12
