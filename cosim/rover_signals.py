@@ -56,9 +56,9 @@ OUTPUTS = (
     Signal("omega", 6, "rad/s", "joint", "sensor", "Wheel rates about the drive axes, positive drives forward"),
     Signal("T_drive", 6, "N.m", "joint", "sensor", "Actual drive torques, after the rate-dependent limit"),
     Signal("T_steer", 6, "N.m", "joint", "sensor", "Actual steering torques, after the rate-dependent limit"),
-    Signal("F_c_x", 6, "N", "c_i", "truth", "Contact force along the wheel heading in the tangent plane (3.85)"),
+    Signal("F_c_x", 6, "N", "c_i", "truth", "Contact force along the wheel heading in the tangent plane (3.85), (3.66), (3.35)"),
     Signal("F_c_y", 6, "N", "c_i", "truth", "Lateral contact force in the tangent plane (3.86)"),
-    Signal("F_c_N", 6, "N", "c_i", "truth", "Normal contact force along the terrain normal (3.69)"),
+    Signal("F_c_N", 6, "N", "c_i", "truth", "Normal contact force along the terrain normal (3.69), (3.49), (3.35)"),
     Signal("F_s_x", 6, "N", "s_i", "truth", "Contact force along x_si (3.7)"),
     Signal("F_s_y", 6, "N", "s_i", "truth", "Contact force along y_si (3.7)"),
     Signal("F_s_z", 6, "N", "s_i", "truth", "Contact force along z_si, the steering axis (3.7)"),
@@ -67,6 +67,9 @@ OUTPUTS = (
     Signal("contact_angle", 6, "rad", "s_i", "truth",
            "Tilt of the terrain normal from the steering axis about the wheel axle, positive when the ground rises ahead"),
     Signal("terrain_height", 6, "m", "0", "truth", "Terrain height z_g under each contact point"),
+    Signal("sinkage_eff", 6, "m", "c_i", "truth",
+           "Effective sinkage d_eff (3.41): TerRA's compaction sinkage, the whole sinkage for the other contact models"),
+    Signal("sinkage_nEff", 6, "m", "c_i", "truth", "Non-effective (slip-) sinkage d_nEff (3.41): TerRA only, else 0"),
 )
 
 

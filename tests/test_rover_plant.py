@@ -433,8 +433,10 @@ def test_steering_angle_servo_step_settles(rover_plant_fmu):
 
 
 # ---------------------------------------------------------------- interface for further contact models
-def test_a_contact_model_other_than_nominal_fails_the_first_step(rover_plant_fmu):
-    """contact_model is per wheel; only 0 (nominal) exists yet, anything else is refused."""
-    with FmuPlant(rover_plant_fmu, STEP, {"contact_model[4]": 1}) as plant:
+@pytest.mark.parametrize("value", [3, -1, 0.5])
+def test_a_contact_model_other_than_0_1_2_fails_the_first_step(rover_plant_fmu, value):
+    """contact_model is per wheel; 0 (synthesis), 1 (TerRA) and 2 (Bekker-Wong) exist
+    (tests/test_rover_soil.py), anything else is refused."""
+    with FmuPlant(rover_plant_fmu, STEP, {"contact_model[4]": value}) as plant:
         with pytest.raises(PlantError):
             plant.step(0)

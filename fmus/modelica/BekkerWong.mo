@@ -272,13 +272,13 @@ package BekkerWong
 
   function slipRatio
     "Slip i = v_sl/max(|omega*r|, |v|, v_eps), limited to [-1, 1]: (3.38) i = 1 - v/(omega*r) when driving (omega*r > v > 0), the skid (omega*r - v)/|v| when braking"
-    input Real v_slip(unit="m/s") "Slip velocity omega*r - v (3.39 at zeta = 0)";
+    input Real slip_speed(unit="m/s") "Slip velocity omega*r - v (3.39 at zeta = 0)";
     input Real v_rim(unit="m/s") "Rim speed omega*r";
     input Real v_travel(unit="m/s") "Travel speed v along the ground";
     input Real v_eps(unit="m/s") "Regularization speed (slip at rest is 0)";
     output Real i_s(unit="1") "Slip";
   algorithm
-    i_s := min(max(v_slip/max(max(abs(v_rim), abs(v_travel)), v_eps), -1), 1);
+    i_s := min(max(slip_speed/max(max(abs(v_rim), abs(v_travel)), v_eps), -1), 1);
   end slipRatio;
 
 end BekkerWong;

@@ -23,13 +23,13 @@ package TerRA
   function slipSinkageRate
     "Slip-sinkage rate k_sls*|v_sl| with k_sls = k_sls,max*(max(k_sls,0 - d, 0)/k_sls,0)^k_sls,exp (3.51)"
     input Real d_t(unit="m") "Total sinkage d";
-    input Real v_slip(unit="m/s") "Slip velocity v_sl (3.50)";
+    input Real slip_speed(unit="m/s") "Slip velocity v_sl (3.50)";
     input Real ksls_max(unit="1") "Maximum coefficient k_sls,max";
     input Real ksls_0(unit="m") "Total sinkage k_sls,0 at which slip-sinkage stops";
     input Real ksls_exp(unit="1") "Exponent k_sls,exp";
     output Real rate(unit="m/s") "Slip-sinkage rate";
   algorithm
-    rate := ksls_max*abs(v_slip)*noEvent(if ksls_exp == 1 then max(ksls_0 - d_t, 0)/ksls_0
+    rate := ksls_max*abs(slip_speed)*noEvent(if ksls_exp == 1 then max(ksls_0 - d_t, 0)/ksls_0
       else (max(ksls_0 - d_t, 0)/ksls_0)^ksls_exp); // (3.51)
   end slipSinkageRate;
 
@@ -96,14 +96,14 @@ package TerRA
   function shearPointTarget
     "Target max((v/v_sl)*j_m, 0) of the shear-point filter (3.62), v_sl kept at least v_min away from 0"
     input Real v_travel(unit="m/s") "Longitudinal wheel velocity v_c|0,x";
-    input Real v_slip(unit="m/s") "Slip velocity v_sl";
+    input Real slip_speed(unit="m/s") "Slip velocity v_sl";
     input Real shear(unit="m") "Shear length j_m";
     input Real v_min(unit="m/s") "Floor of |v_sl|";
     output Real target(unit="m") "Target of x_m";
   protected
     Real v_reg(unit="m/s") "Regularized slip velocity";
   algorithm
-    v_reg := noEvent(if v_slip >= 0 then max(v_slip, v_min) else min(v_slip, -v_min));
+    v_reg := noEvent(if slip_speed >= 0 then max(slip_speed, v_min) else min(slip_speed, -v_min));
     target := max(v_travel*shear/v_reg, 0); // (3.62)
   end shearPointTarget;
 
