@@ -19,6 +19,17 @@ plant then stays at rest. On a slope the rover is in equilibrium normal to the
 ground only: the velocity-based friction (3.85), (3.86) has no static part,
 so the plant creeps downhill from the start, as the synthesis model does.
 
+Contact models (``contact_model[i]``: 0 synthesis, 1 TerRA, 2 Bekker-Wong, any
+mix): the residual is the FMU's own contact law at rest, so the same solve
+serves all three. For TerRA the solve runs with the peak sinkage d_peak at 0,
+where the normal force at rest is the virgin curve k_s*d_eff^k_exp (3.44) (the
+peak in effect is max(d_peak, d_eff)); the result then sets
+``terra_d_peak_start[i]`` of each TerRA wheel to its equilibrium sinkage, so the
+soil starts plastically compacted under the wheel (d_peak = d_eff, the force
+unchanged) and the rover does not sink further when released. The geometric
+guess starts each wheel at the sinkage its model gives under a sixth of the
+rover weight.
+
 Why a root solve on the FMU instead of start values written in Modelica: the
 equilibrium depends on the terrain at six points, on the nonlinear contact
 law and on the kinematic chains; evaluating the FMU itself keeps one
@@ -43,12 +54,15 @@ from controller.rover_level import rpy_matrix  # 0R_r = Rz(yaw) Ry(pitch) Rx(rol
 
 #: the start parameters this module computes, in the order of the unknowns
 UNKNOWNS = ("z_start", "roll_start", "pitch_start", "qb_start[1]", "qb_start[2]", "qb_start[3]")
+#: TerRA peak-sinkage start per wheel, set to the equilibrium sinkage of the TerRA wheels
+PEAK_STARTS = tuple(f"terra_d_peak_start[{i}]" for i in range(1, 7))
 #: nominal height of the rover frame origin above the contact points (geometry note)
 _CONTACT_DEPTH = 0.596
 _RESIDUALS = ([f"rhs_v[{k}]" for k in (1, 2, 3)] + [f"rhs_w[{k}]" for k in (1, 2, 3)]
               + [f"rhs_q[{k}]" for k in (1, 2, 3)] + [f"rpy[{k}]" for k in (1, 2, 3)]
               + [f"n_r[{i},{k}]" for i in range(1, 7) for k in (1, 2, 3)]
-              + [f"terrain_height[{i}]" for i in range(1, 7)] + [f"p_c0[{i},3]" for i in range(1, 7)])
+              + [f"terrain_height[{i}]" for i in range(1, 7)] + [f"p_c0[{i},3]" for i in range(1, 7)]
+              + [f"d[{i}]" for i in range(1, 7)])
 
 
 class StartError(RuntimeError):
@@ -66,13 +80,18 @@ def equilibrium_parameters(fmu_path: Path, x: float = 0.0, y: float = 0.0, yaw: 
     """
     given = dict(parameters or {})
     given.update({"x_start": float(x), "y_start": float(y), "yaw_start": float(yaw)})
+    given.update({name: 0.0 for name in PEAK_STARTS})     # the virgin curve during the solve
     with _Evaluator(Path(fmu_path), given) as evaluate:
         guess = _geometric_guess(evaluate)
         solution, worst = newton(evaluate.residual, guess, tolerance)
+        terra = evaluate.contact_models() == 1
+        sinkage = evaluate.values(solution)["sinkage"]
     if worst > tolerance:
         raise StartError(f"no static equilibrium at x={x}, y={y}, yaw={yaw}: "
                          f"residual {worst:.3g} N (N m)")
     given.update(dict(zip(UNKNOWNS, (float(v) for v in solution))))
+    # TerRA: compacted soil, d_peak = d_eff = d (d_nEff starts at 0) at the equilibrium sinkage
+    given.update({name: float(d) if on else 0.0 for name, on, d in zip(PEAK_STARTS, terra, sinkage)})
     return given
 
 
@@ -105,14 +124,15 @@ def newton(residual, x0: np.ndarray, tolerance: float, max_iterations: int = 40
 
 
 def _geometric_guess(evaluate: "_Evaluator") -> np.ndarray:
-    """The pose that puts every contact point the same sinkage m_r*g/(6 k_s) below the terrain.
+    """The pose that puts each contact point its nominal sinkage below the terrain: the
+    sinkage of its wheel's contact model under m_r*g/6 (``_Evaluator.nominal_sinkage``).
 
     A smooth root solve on the contact heights (no contact switching), started
     from the rover level at the terrain height under its origin; its solution
     has all six wheels in contact, where the force residual is smooth.
     """
     sinkage = evaluate.nominal_sinkage()
-    start = np.array([_CONTACT_DEPTH - sinkage, 0, 0, 0, 0, 0])
+    start = np.array([_CONTACT_DEPTH - float(np.mean(sinkage)), 0, 0, 0, 0, 0])
     start[0] += float(np.mean(evaluate.values(start)["terrain_height"]))
 
     def heights(unknowns: np.ndarray) -> np.ndarray:
@@ -139,17 +159,35 @@ class _Evaluator:
         self._fmu.instantiate()
         self._read = [self._vr[n] for n in _RESIDUALS]
 
-    def nominal_sinkage(self) -> float:
-        """m_r*g/(6*k_s): the sinkage of six equally loaded wheels, so that the guess is in contact."""
+    def _parameter_values(self, names: list[str]) -> list[float]:
+        """Values of parameters as given (set, not initialized: free parameters only)."""
         self._fmu.reset()
         self._fmu.setupExperiment(startTime=0.0)
         self._fmu.setReal([self._vr[n] for n in self._given], list(self._given.values()))
-        m, g, k_s = self._fmu.getReal([self._vr[n] for n in ("m_total", "g", "k_s")])
-        return m * g / (6 * k_s)
+        return self._fmu.getReal([self._vr[n] for n in names])
+
+    def contact_models(self) -> np.ndarray:
+        """contact_model[1..6] as given."""
+        return np.rint(self._parameter_values([f"contact_model[{i}]" for i in range(1, 7)]))
+
+    def nominal_sinkage(self) -> np.ndarray:
+        """Per wheel, the sinkage of its contact model under m_r*g/6, so that the guess is in
+        contact near the solution: m_r*g/(6*k_s) (3.69); TerRA's virgin curve (3.44) solved
+        for d; for Bekker-Wong Bekker's rigid-wheel load-sinkage law W = (3 - n)*(k_c +
+        b*k_phi)*sqrt(2*r)/3 * d^((2n+1)/2) (the closed-form approximation of (3.35) at
+        rest, within a few % of it)."""
+        names = ["m_total", "g", "k_s", "terra_k_s", "terra_k_exp", "bw_n", "bw_k_c", "bw_k_phi",
+                 "b_wheel", "r_wheel"]
+        m, g, k_s, t_k_s, t_k_exp, n, k_c, k_phi, b, r = self._parameter_values(names)
+        load = m * g / 6
+        bekker = (3 - n) * (k_c + b * k_phi) * np.sqrt(2 * r) / 3
+        by_model = {0: load / k_s, 1: (load / t_k_s) ** (1 / t_k_exp),
+                    2: (load / bekker) ** (2 / (2 * n + 1))}
+        return np.array([by_model.get(int(c), load / k_s) for c in self.contact_models()])
 
     def values(self, unknowns: np.ndarray) -> dict[str, np.ndarray]:
         """Generalized forces (rover axes), attitude, terrain normals (inertial axes), terrain
-        and contact point heights at rest at ``unknowns``."""
+        and contact point heights and sinkages at rest at ``unknowns``."""
         parameters = dict(self._given)
         parameters.update(dict(zip(UNKNOWNS, (float(v) for v in unknowns))))
         self._fmu.reset()
@@ -161,7 +199,7 @@ class _Evaluator:
         normals = raw[12:30].reshape(6, 3) @ rpy_matrix(raw[9:12]).T    # rover -> inertial axes
         return {"force": raw[0:3], "moment": raw[3:6], "bogie": raw[6:9], "rpy": raw[9:12],
                 "normals": normals, "terrain_height": raw[30:36],
-                "contact_height": raw[36:42]}
+                "contact_height": raw[36:42], "sinkage": raw[42:48]}
 
     def residual(self, unknowns: np.ndarray) -> np.ndarray:
         v = self.values(unknowns)

@@ -14,7 +14,9 @@ import tomllib
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator,
+                      model_validator)
+from pydantic_core import PydanticCustomError
 
 from controller import registry
 
@@ -35,11 +37,60 @@ class StartPose(_Strict):
     yaw: float = Field(0.0, description="rad, yaw angle")
 
 
+CONTACT_MODELS = {0: "synthesis", 1: "TerRA", 2: "Bekker-Wong"}
+"""Values of the plants' ``contact_model`` parameter (RoverPlant: one per wheel)."""
+N_WHEELS = 6
+
+
+def _contact_model_error(name: str, value: Any, message: str) -> PydanticCustomError:
+    return PydanticCustomError("plant_parameter", "{message}",
+                               {"name": name, "value": value, "message": message})
+
+
+def _contact_model(name: str, value: Any, shown: Any = None, wheel: int | None = None) -> float:
+    """``value`` as a contact model number, else an error naming ``name`` and the value."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in CONTACT_MODELS:
+        known = ", ".join(f"{k} ({v})" for k, v in CONTACT_MODELS.items())
+        where = f"wheel {wheel}: " if wheel is not None else ""
+        raise _contact_model_error(name, value if shown is None else shown,
+                                   f"{where}{value!r} is not a contact model (known: {known})")
+    return float(value)
+
+
 class PlantConfig(_Strict):
     model: str = Field(description="plant model name, built from fmus/modelica")
-    parameters: dict[str, float] = Field(default_factory=dict,
-                                         description="FMU parameters set before initialization (SI)")
+    parameters: dict[str, float] = Field(
+        default_factory=dict,
+        description="FMU parameters set before initialization (SI); RoverPlant's contact_model "
+                    "may be one value for all six wheels or a list of six")
     start: StartPose | None = Field(None, description="RoverPlant: start pose, equilibrium solved")
+
+    @field_validator("parameters", mode="before")
+    @classmethod
+    def _contact_models(cls, value: Any, info: ValidationInfo) -> Any:
+        """``contact_model``: 0, 1 or 2. For RoverPlant one value for all wheels or a list of
+        six, expanded to the FMU's ``contact_model[1]`` .. ``contact_model[6]``."""
+        model = info.data.get("model")
+        if not isinstance(value, dict) or model not in ("RoverPlant", "SingleWheelRig"):
+            return value
+        out = {}
+        for name, given in value.items():
+            if model == "RoverPlant" and name == "contact_model":
+                values = given if isinstance(given, list) else [given] * N_WHEELS
+                if len(values) != N_WHEELS:
+                    raise _contact_model_error(name, given, f"needs {N_WHEELS} values (one per wheel, "
+                                               "in the order of (3.2)) or one value for all wheels")
+                for i, v in enumerate(values, start=1):
+                    out[f"contact_model[{i}]"] = _contact_model(
+                        name, v, given, i if isinstance(given, list) else None)
+            elif (model == "SingleWheelRig" and name == "contact_model") or (
+                    model == "RoverPlant" and name in {f"contact_model[{i}]" for i in range(1, N_WHEELS + 1)}):
+                out[name] = _contact_model(name, given)
+            else:
+                out[name] = given
+        # an explicit contact_model[i] overrides the value for all wheels
+        explicit = {k for k in value if k.startswith("contact_model[")}
+        return out | {k: _contact_model(k, value[k]) for k in explicit if k in out}
 
     @model_validator(mode="after")
     def _start_needs_rover(self) -> "PlantConfig":
@@ -145,6 +196,8 @@ def load_scenario(path: Path, overrides: list[str] = ()) -> Scenario:
 def _error_line(path: Path, error: dict) -> str:
     field = ".".join(str(part) for part in error["loc"]) or "(top level)"
     message = error["msg"].removeprefix("Value error, ")
+    if error["type"] == "plant_parameter":      # one parameter of plant.parameters
+        return f"{path}: {field}.{error['ctx']['name']}: {error['ctx']['value']!r}: {message}"
     if error["type"] == "missing":
         return f"{path}: {field}: missing required field"
     return f"{path}: {field}: {error['input']!r}: {message}"
