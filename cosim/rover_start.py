@@ -82,11 +82,15 @@ def equilibrium_parameters(fmu_path: Path, x: float = 0.0, y: float = 0.0, yaw: 
     given.update({"x_start": float(x), "y_start": float(y), "yaw_start": float(yaw)})
     given.update({name: 0.0 for name in PEAK_STARTS})     # the virgin curve during the solve
     with _Evaluator(Path(fmu_path), given) as evaluate:
+        bad = [(i, c) for i, c in enumerate(evaluate.contact_models(raw=True), start=1) if c not in (0, 1, 2)]
+        if bad:
+            raise StartError(", ".join(f"contact_model[{i}] = {c:g}" for i, c in bad)
+                             + ": not a contact model (0 synthesis, 1 TerRA, 2 Bekker-Wong)")
         guess = _geometric_guess(evaluate)
         solution, worst = newton(evaluate.residual, guess, tolerance)
         terra = evaluate.contact_models() == 1
         sinkage = evaluate.values(solution)["sinkage"]
-    if worst > tolerance:
+    if not worst <= tolerance:     # also NaN
         raise StartError(f"no static equilibrium at x={x}, y={y}, yaw={yaw}: "
                          f"residual {worst:.3g} N (N m)")
     given.update(dict(zip(UNKNOWNS, (float(v) for v in solution))))
@@ -166,9 +170,10 @@ class _Evaluator:
         self._fmu.setReal([self._vr[n] for n in self._given], list(self._given.values()))
         return self._fmu.getReal([self._vr[n] for n in names])
 
-    def contact_models(self) -> np.ndarray:
-        """contact_model[1..6] as given."""
-        return np.rint(self._parameter_values([f"contact_model[{i}]" for i in range(1, 7)]))
+    def contact_models(self, raw: bool = False) -> np.ndarray:
+        """contact_model[1..6] as given (rounded unless ``raw``)."""
+        values = np.array(self._parameter_values([f"contact_model[{i}]" for i in range(1, 7)]))
+        return values if raw else np.rint(values)
 
     def nominal_sinkage(self) -> np.ndarray:
         """Per wheel, the sinkage of its contact model under m_r*g/6, so that the guess is in

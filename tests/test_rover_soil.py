@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 
 from cosim.orchestrator import start_parameters
 from cosim.plant import FmuPlant, PlantError
-from cosim.rover_start import equilibrium_parameters
+from cosim.rover_start import StartError, equilibrium_parameters
 from cosim.scenario import ScenarioError, load_scenario
 
 import rover_plant_reference as ref
@@ -225,10 +225,13 @@ def test_mixed_models_drive(rover_plant_fmu):
 
 @pytest.mark.parametrize("value", [3, -1, 2.5])
 def test_a_contact_model_other_than_0_1_2_is_refused(rover_plant_fmu, value):
-    """The FMU refuses it (NaN start height, the first doStep fails) ..."""
+    """The FMU refuses it (NaN start height, the first doStep fails), the equilibrium
+    start names it ..."""
     with FmuPlant(rover_plant_fmu, STEP, models((1, 1, 1, value, 1, 1))) as plant:
         with pytest.raises(PlantError):
             plant.step(0)
+    with pytest.raises(StartError, match=rf"contact_model\[4\] = {value:g}: not a contact model"):
+        equilibrium_parameters(rover_plant_fmu, parameters=models((1, 1, 1, value, 1, 1)))
 
 
 def test_the_scenario_sets_the_contact_model_per_wheel(tmp_path, rover_plant_fmu):
