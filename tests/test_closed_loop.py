@@ -84,3 +84,35 @@ def test_same_seed_same_results_other_seed_other_terrain(tmp_path):
     first, again, other = run(1, "a"), run(1, "b"), run(2, "c")
     assert all(first[n].tobytes() == again[n].tobytes() for n in first)
     assert not np.array_equal(first["terrain_height[1]"], other["terrain_height[1]"])
+
+
+@pytest.fixture(scope="module")
+def terra_runs(tmp_path_factory):
+    """scenarios/nominal_terra.toml (the nominal scenario on TerRA soil, 200 s) with ICR and
+    with ATC2, each controller in its own process over shm."""
+    from fmus.build import build_fmu
+    out = tmp_path_factory.mktemp("terra")
+    runs = {}
+    for name in ("icr", "atc2"):
+        scenario = load_scenario(REPO / "scenarios" / "nominal_terra.toml",
+                                 [f'controller.name="{name}"', "controller.params={}"])
+        outcome = run_scenario(scenario, build_fmu("RoverPlant"), out / name, transport="shm")
+        runs[name] = outcome
+    return runs
+
+
+def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
+    """Issue 6: both runs complete all 200 000 ticks. ICR, a kinematic controller, tracks on
+    the soil it was not designed for as on the synthesis model (v_x error on the slope below
+    1 mm/s RMS, measured 0.31 mm/s; integrator share in x measured 42 %). ATC2 tracks the
+    level and kink part (10-60 s: v_x error below 2 mm/s RMS, measured 0.97 mm/s, with its
+    integrator carrying the TerRA resistance that its synthesis model lacks); from about 62 s
+    a lateral oscillation grows (see the closing note of issue 6), so no bound is asserted
+    on its slope window."""
+    for name, outcome in terra_runs.items():
+        assert outcome.status == "completed", (name, outcome.reason)
+        assert outcome.last_tick == 199_999
+    icr = compute_metrics(terra_runs["icr"].out_dir, (90.0, 200.0))["segments"]["window"]
+    assert icr["v_x.err_rms"] < 1e-3 and icr["integrator_share.x"] > 0.3
+    atc2 = compute_metrics(terra_runs["atc2"].out_dir, (10.0, 60.0))["segments"]["window"]
+    assert atc2["v_x.err_rms"] < 2e-3
