@@ -60,7 +60,7 @@ def world_frame_solution(theta_r, q_b, bogie_points=BOGIE_PIVOTS) -> np.ndarray:
 def test_level_split_at_zero_bogie_angles_is_the_pivot_statics_not_the_minimum_norm_split():
     """Hand-derived: the side bogies (pivots at x_s, mirror images) carry F_s each, the rear bogie
     (pivot at x_r) R with 2 F_s + R = m g and 2 x_s F_s + x_r R = 0; each bogie splits by its
-    lever arms. This gives 152.31 / 152.31 / 185.87 N (1e-9 N: round-off of a 9 x 9 solve), about
+    lever arms. This gives 152.31 / 152.31 / 185.87 N (1e-9 N: round-off), about
     6.5 / 11.0 / 17.5 N away from the note's minimum-norm split 158.8 / 163.3 / 168.4 N."""
     x_s, x_r = BOGIE_PIVOTS[0, 0], BOGIE_PIVOTS[1, 0]
     F_s = MG / (2.0 - 2.0 * x_s / x_r)
