@@ -6,6 +6,11 @@ returned for it (applied over [t, t + dt)) and the controller's diagnostics.
 Columns: ``tick``, ``time``, then the signals; each field's Parquet metadata
 holds its ``unit`` and ``description``. Rows are buffered and written one row
 group at a time, so a run that stops part-way keeps every completed tick.
+
+A row group is handed to Arrow without per-column conversion (``pa.array`` of
+a NumPy array costs ~35 us per column, ``from_buffers`` ~2 us) and written
+without dictionary encoding (float signals rarely repeat; it doubled the write
+time of a RoverPlant row group): about 1-4 us per tick instead of ~20.
 """
 
 from __future__ import annotations
@@ -33,7 +38,8 @@ class ResultWriter:
         self._ticks = np.empty(row_group_ticks, dtype=np.int64)
         self._filled = 0
         self.schema = _schema(self.columns)
-        self._parquet = pq.ParquetWriter(self.out_dir / "results.parquet", self.schema)
+        self._parquet = pq.ParquetWriter(self.out_dir / "results.parquet", self.schema,
+                                         use_dictionary=False)
         self._csv = open(self.out_dir / "results.csv", "w") if csv else None
         if self._csv:
             header = ["tick", "time[s]"] + [f"{c.name}[{c.unit}]" for c in self.columns]
@@ -50,8 +56,8 @@ class ResultWriter:
         if not self._filled:
             return
         ticks, rows = self._ticks[:self._filled], self._buffer[:self._filled]
-        arrays = [pa.array(ticks), pa.array(ticks * self.dt)] + [pa.array(rows[:, i])
-                                                                 for i in range(rows.shape[1])]
+        columns = [ticks, ticks * self.dt, *np.ascontiguousarray(rows.T)]
+        arrays = [_arrow(column, field.type) for column, field in zip(columns, self.schema)]
         self._parquet.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
         if self._csv:
             for tick, row in zip(ticks, rows):
@@ -68,6 +74,11 @@ class ResultWriter:
         if self._csv:
             self._csv.close()
         return self.rows_written
+
+
+def _arrow(values: np.ndarray, kind: pa.DataType) -> pa.Array:
+    """A contiguous NumPy column as an Arrow array sharing its memory (no nulls)."""
+    return pa.Array.from_buffers(kind, len(values), [None, pa.py_buffer(values)])
 
 
 def _schema(columns: Sequence[Signal]) -> pa.Schema:
