@@ -12,8 +12,6 @@ from __future__ import annotations
 import os
 import time
 
-import numpy as np
-
 from controller import registry
 from controller.base import ControllerConfigError
 from controller.signals import selector
@@ -36,12 +34,13 @@ class ControllerSession:
         if payload == END_OF_RUN:
             self.finished = True
             return END_OF_RUN
-        tick, values = self._sensor.decode(payload)
+        tick = self._sensor.decode(payload)
         start = time.perf_counter_ns()
-        commands = self.controller.step(tick, values[self._select])
-        out = np.concatenate([commands, self.controller.diagnostic_values()])
+        self._outputs[:] = self.controller.step(tick, self._sensor.values[self._select])
+        if self._diagnostics.size:
+            self._diagnostics[:] = self.controller.diagnostic_values()
         compute_ns = time.perf_counter_ns() - start
-        return self._command.encode(tick, compute_ns, out)
+        return self._command.encode(tick, compute_ns)
 
     def _open(self, payload: bytes) -> bytes:
         try:
@@ -62,6 +61,8 @@ class ControllerSession:
         self._select = selector(request["sensors"], controller.inputs)
         self._sensor = SensorFrame(len(request["sensors"]))
         self._command = CommandFrame(len(ports.outputs) + len(ports.diagnostics))
+        self._outputs = self._command.values[:len(ports.outputs)]
+        self._diagnostics = self._command.values[len(ports.outputs):]
         return handshake.reply(ports)
 
 

@@ -12,9 +12,15 @@ Command frame (controller -> orchestrator)::
 never enters the results). An empty payload in either direction ends the run.
 The signal names, units and order of both frames are fixed by the handshake
 (``cosim.handshake``).
+
+A frame object owns no payload: it packs the header in front of its value
+buffer (``values``; its own, or a caller's array such as a slice of a result
+row) and unpacks a payload's values into that buffer, one copy each way.
 """
 
 from __future__ import annotations
+
+import struct
 
 import numpy as np
 
@@ -26,51 +32,60 @@ class FrameError(RuntimeError):
 
 
 class _Frame:
-    """A reusable little-endian float64 buffer whose first ``n_header`` words are uint64."""
+    """A header of uint64 words (``header`` in struct syntax) and a float64 value buffer."""
 
-    def __init__(self, n_header: int, n_values: int, kind: str):
-        self.n_header, self.kind = n_header, kind
-        self._buffer = np.zeros(n_header + n_values, dtype="<f8")
-        self._header = self._buffer[:n_header].view("<u8")
-        self.nbytes = self._buffer.nbytes
+    def __init__(self, header: str, n_values: int, kind: str, values: np.ndarray | None):
+        self.kind = kind
+        self._header = struct.Struct("<" + header)
+        self.values = np.zeros(n_values, dtype="<f8") if values is None else values
+        if self.values.dtype != np.dtype("<f8") or self.values.shape != (n_values,) \
+                or not self.values.flags.c_contiguous:
+            raise ValueError(f"{kind} frame values must be {n_values} contiguous little-endian float64")
+        self._value_bytes = memoryview(self.values).cast("B")
+        self.nbytes = self._header.size + self.values.nbytes
 
-    def _pack(self, header: tuple[int, ...], values: np.ndarray) -> bytes:
-        self._header[:] = header
-        self._buffer[self.n_header:] = values
-        return self._buffer.tobytes()
+    def _pack(self, *header: int) -> bytes:
+        return self._header.pack(*header) + self._value_bytes
 
-    def _unpack(self, payload: bytes) -> tuple[np.ndarray, np.ndarray]:
+    def _header_of(self, payload: bytes) -> tuple[int, ...]:
         if len(payload) != self.nbytes:
             raise FrameError(f"malformed {self.kind} frame: {len(payload)} bytes, "
                              f"expected {self.nbytes}")
-        words = np.frombuffer(payload, dtype="<f8")
-        return words[:self.n_header].view("<u8"), words[self.n_header:]
+        return self._header.unpack_from(payload)
+
+    def _take_values(self, payload: bytes) -> None:
+        self._value_bytes[:] = memoryview(payload)[self._header.size:]
 
 
 class SensorFrame(_Frame):
-    def __init__(self, n_values: int):
-        super().__init__(1, n_values, "sensor")
+    def __init__(self, n_values: int, values: np.ndarray | None = None):
+        super().__init__("Q", n_values, "sensor", values)
 
-    def encode(self, tick: int, values: np.ndarray) -> bytes:
-        return self._pack((tick,), values)
+    def encode(self, tick: int) -> bytes:
+        """The frame of ``tick`` with the current ``values``."""
+        return self._pack(tick)
 
-    def decode(self, payload: bytes) -> tuple[int, np.ndarray]:
-        """``(tick, values)``; the values are a read-only view of ``payload``."""
-        header, values = self._unpack(payload)
-        return int(header[0]), values
+    def decode(self, payload: bytes) -> int:
+        """The tick; the values are copied into ``values``."""
+        tick, = self._header_of(payload)
+        self._take_values(payload)
+        return tick
 
 
 class CommandFrame(_Frame):
-    def __init__(self, n_values: int):
-        super().__init__(2, n_values, "command")
+    def __init__(self, n_values: int, values: np.ndarray | None = None):
+        super().__init__("QQ", n_values, "command", values)
 
-    def encode(self, tick: int, compute_ns: int, values: np.ndarray) -> bytes:
-        return self._pack((tick, compute_ns), values)
+    def encode(self, tick: int, compute_ns: int) -> bytes:
+        """The answer to ``tick`` with the current ``values``."""
+        return self._pack(tick, compute_ns)
 
-    def decode(self, payload: bytes, expected_tick: int) -> tuple[int, np.ndarray]:
-        """``(compute_ns, values)``; FrameError if malformed or not for ``expected_tick``."""
-        header, values = self._unpack(payload)
-        if int(header[0]) != expected_tick:
+    def decode(self, payload: bytes, expected_tick: int) -> int:
+        """``compute_ns``, the values copied into ``values``; FrameError (``values`` unchanged)
+        if malformed or not for ``expected_tick``."""
+        tick, compute_ns = self._header_of(payload)
+        if tick != expected_tick:
             raise FrameError(f"out-of-order command frame: expected tick {expected_tick}, "
-                             f"got tick {int(header[0])}")
-        return int(header[1]), values
+                             f"got tick {tick}")
+        self._take_values(payload)
+        return compute_ns

@@ -38,6 +38,7 @@ from .transport import TransportError, TransportTimeout
 from .trajectory import ReferenceTrajectory, TrajectoryStep, trajectory_signals
 
 HANDSHAKE_TIMEOUT_S = 30.0  # the controller process imports numpy & co. first
+TRAJECTORY_BLOCK = 1000     # ticks of the reference trajectory computed at a time
 
 
 @dataclasses.dataclass
@@ -122,7 +123,14 @@ def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
 
 
 class _Lockstep:
-    """The per-tick loop of one run, wired once from the plant and controller ports."""
+    """The per-tick loop of one run, wired once from the plant and controller ports.
+
+    One row buffer holds a tick's values in column order (plant outputs,
+    trajectory, commands, diagnostics); the plant reads its outputs into it,
+    the sensor frame is packed from it, the command frame unpacked into it,
+    the plant's commanded inputs set from it and the row appended from it, so
+    a tick allocates nothing but the two payloads.
+    """
 
     def __init__(self, scenario: Scenario, plant: FmuPlant, link: ControllerLink, realtime: bool):
         self.scenario, self.plant, self.link, self.realtime = scenario, plant, link, realtime
@@ -134,13 +142,16 @@ class _Lockstep:
             + trajectory_signals()
         plant_inputs = signals(plant.input_names, plant.units, plant.descriptions)
         self.ports = self._handshake(plant_inputs)
-        self.command_index = selector(plant_inputs, self.ports.outputs)
-        self.inputs = plant.get(plant.input_names)   # start values for inputs nobody commands
-        commands = tuple(plant_inputs[i] for i in self.command_index)
+        commands = tuple(plant_inputs[i] for i in selector(plant_inputs, self.ports.outputs))
         self.columns = self.sensors + commands + tuple(
             Signal(f"diag.{s.name}", s.unit, s.description) for s in self.ports.diagnostics)
-        self.sensor_frame = SensorFrame(len(self.sensors))
-        self.command_frame = CommandFrame(len(self.ports.outputs) + len(self.ports.diagnostics))
+        self.row = np.zeros(len(self.columns), dtype="<f8")
+        n_plant, n_sensors = len(plant.output_names), len(self.sensors)
+        plant.bind_outputs(self.row[:n_plant])
+        self.reference = self.row[n_plant:n_sensors]
+        plant.bind_commands([s.name for s in commands], self.row[n_sensors:n_sensors + len(commands)])
+        self.sensor_frame = SensorFrame(n_sensors, self.row[:n_sensors])
+        self.command_frame = CommandFrame(len(self.columns) - n_sensors, self.row[n_sensors:])
         self.timer = TickTimer(scenario.n_ticks, self.dt)
         self.overruns = 0
 
@@ -154,27 +165,26 @@ class _Lockstep:
     def run(self, writer: ResultWriter, progress: bool) -> tuple[str, str, int]:
         """``(status, reason, last completed tick)``."""
         tick, last = -1, -1       # the tick in progress, the last one whose row is written
-        n_out = len(self.ports.outputs)
-        row = np.empty(len(self.columns))  # sensors | commands | diagnostics
+        plant, channel, row, n_ticks = self.plant, self.link.channel, self.row, self.scenario.n_ticks
+        sensor_frame, command_frame, clock = self.sensor_frame, self.command_frame, time.perf_counter_ns
         wall_start, next_report = time.perf_counter(), 0.0
         timeout = self.scenario.bus.timeout
         self.timer.start()
         try:
-            for tick in range(self.scenario.n_ticks):
-                sensors = np.concatenate([self.plant.outputs(), self.trajectory.sample()])
-                t0 = time.perf_counter_ns()
-                self.link.channel.send(self.sensor_frame.encode(tick, sensors))
-                compute_ns, values = self.command_frame.decode(self.link.channel.recv(timeout), tick)
-                t1 = time.perf_counter_ns()
-                self.inputs[self.command_index] = values[:n_out]
-                self.plant.set_inputs(self.inputs)
-                self.plant.step(tick)
-                t2 = time.perf_counter_ns()
-                row[:len(sensors)] = sensors
-                row[len(sensors):] = values
+            for tick in range(n_ticks):
+                if tick % TRAJECTORY_BLOCK == 0:
+                    references = self.trajectory.block(min(TRAJECTORY_BLOCK, n_ticks - tick))
+                plant.read_outputs()
+                self.reference[:] = references[tick % TRAJECTORY_BLOCK]
+                t0 = clock()
+                channel.send(sensor_frame.encode(tick))
+                compute_ns = command_frame.decode(channel.recv(timeout), tick)
+                t1 = clock()
+                plant.write_commands()
+                plant.step(tick)
+                t2 = clock()
                 writer.append(tick, row)
                 last = tick
-                self.trajectory.advance()
                 self.timer.record(t2 - t1, t1 - t0, compute_ns)
                 if self.realtime:
                     self._pace(wall_start, tick)

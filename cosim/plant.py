@@ -4,10 +4,16 @@ A thin, explicit layer over fmpy's ``FMU2Slave``: the instance is set up once,
 parameters are applied before initialization, and each ``step`` advances the
 plant by one communication step of an integer tick grid (``t_k = k * dt``;
 time is never accumulated in floating point).
+
+A lockstep loop binds the ports to its own buffers once (``bind_outputs``,
+``bind_commands``): ``read_outputs`` and ``write_commands`` then move the
+values between those buffers and the binary with one call each and no copy.
 """
 
 from __future__ import annotations
 
+import ctypes
+import math
 import shutil
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -50,6 +56,7 @@ class FmuPlant:
         self.output_names = tuple(n for n, v in variables.items() if v.causality == "output")
         self._inputs = _RealPort([self._vr[n] for n in self.input_names])
         self._outputs = _RealPort([self._vr[n] for n in self.output_names])
+        self._commands = _RealPort([])
         parameters = dict(parameters or {})
         self._check_parameters(parameters)
         self._unzipped = extract(str(fmu_path))
@@ -79,20 +86,38 @@ class FmuPlant:
         return np.asarray(self._fmu.getReal([self._vr[n] for n in names]))
 
     def outputs(self) -> np.ndarray:
-        """The output port, in ``output_names`` order; PlantError if not finite."""
+        """A copy of the output port, in ``output_names`` order; PlantError if not finite."""
+        self.read_outputs()
+        return self._outputs.values.copy()
+
+    def bind_outputs(self, values: np.ndarray) -> None:
+        """``read_outputs`` fills ``values`` from now on (float64, contiguous, one per output)."""
+        self._outputs = _RealPort(self._outputs.vr_list, values)
+
+    def read_outputs(self) -> None:
+        """Read the output port into its buffer; PlantError if any value is not finite."""
         port = self._outputs
         if self._get_real(self._component, port.vrs, port.n, port.buffer) != 0:
             raise PlantError("fmi2GetReal failed on the outputs")
-        values = port.values.copy()
-        if not np.all(np.isfinite(values)):
-            bad = [n for n, v in zip(self.output_names, values) if not np.isfinite(v)]
+        if not math.isfinite(port.values.dot(port.zeros)):  # 0 * inf and 0 * nan are nan
+            bad = [n for n, v in zip(self.output_names, port.values) if not np.isfinite(v)]
             raise PlantError(f"plant output(s) not finite: {', '.join(bad)}")
-        return values
 
     def set_inputs(self, values: Sequence[float]) -> None:
         """The input port, in ``input_names`` order."""
         port = self._inputs
         port.values[:] = values
+        if self._set_real(self._component, port.vrs, port.n, port.buffer) != 0:
+            raise PlantError("fmi2SetReal failed on the inputs")
+
+    def bind_commands(self, names: Sequence[str], values: np.ndarray) -> None:
+        """``write_commands`` sets the inputs ``names`` from ``values`` (float64, contiguous);
+        the other inputs keep their values."""
+        self._commands = _RealPort([self._vr[n] for n in names], values)
+
+    def write_commands(self) -> None:
+        """Set the inputs bound by ``bind_commands`` from their buffer."""
+        port = self._commands
         if self._set_real(self._component, port.vrs, port.n, port.buffer) != 0:
             raise PlantError("fmi2SetReal failed on the inputs")
 
@@ -122,10 +147,20 @@ class FmuPlant:
 
 
 class _RealPort:
-    """Value references and a reusable float64 buffer for one port (no per-call allocation)."""
+    """Value references and a float64 buffer for one port (no per-call allocation).
 
-    def __init__(self, vrs: Sequence[int]):
+    ``values`` is the buffer as an array: the port's own, or one given (kept
+    referenced, so the pointer handed to the binary stays valid).
+    """
+
+    def __init__(self, vrs: Sequence[int], values: np.ndarray | None = None):
         self.n = len(vrs)
+        self.vr_list = list(vrs)
         self.vrs = (fmi2ValueReference * self.n)(*vrs)
-        self.buffer = (fmi2Real * self.n)()
-        self.values = np.frombuffer(self.buffer, dtype=np.float64) if self.n else np.empty(0)
+        if values is None:
+            values = np.zeros(self.n)
+        if values.dtype != np.float64 or values.shape != (self.n,) or not values.flags.c_contiguous:
+            raise ValueError(f"a port buffer must be {self.n} contiguous native float64 values")
+        self.values = values
+        self.buffer = values.ctypes.data_as(ctypes.POINTER(fmi2Real))
+        self.zeros = np.zeros(self.n)

@@ -20,7 +20,9 @@ PARTS = ("plant", "bus", "controller")
 class TickTimer:
     def __init__(self, n_ticks: int, dt: float):
         self.dt = dt
-        self._ns = np.zeros((n_ticks, len(PARTS)), dtype=np.int64)
+        self._plant_ns = np.zeros(n_ticks, dtype=np.int64)
+        self._round_trip_ns = np.zeros(n_ticks, dtype=np.int64)
+        self._controller_ns = np.zeros(n_ticks, dtype=np.int64)
         self._tick_end_ns = np.zeros(n_ticks, dtype=np.int64)
         self._start_ns = time.perf_counter_ns()
         self.count = 0
@@ -30,20 +32,25 @@ class TickTimer:
         self._start_ns = time.perf_counter_ns()
 
     def record(self, plant_ns: int, round_trip_ns: int, controller_ns: int) -> None:
-        """One tick's durations; the bus share is the round trip less the compute time."""
-        self._ns[self.count] = (plant_ns, max(round_trip_ns - controller_ns, 0), controller_ns)
-        self._tick_end_ns[self.count] = time.perf_counter_ns()
-        self.count += 1
+        """One tick's durations (the bus share, the round trip less the compute time, is taken
+        in ``summary``): element stores only, no conversion per tick."""
+        k = self.count
+        self._plant_ns[k] = plant_ns
+        self._round_trip_ns[k] = round_trip_ns
+        self._controller_ns[k] = controller_ns
+        self._tick_end_ns[k] = time.perf_counter_ns()
+        self.count = k + 1
 
     def rtf_total(self) -> float:
         wall = (time.perf_counter_ns() - self._start_ns) * 1e-9
         return self.count * self.dt / wall if wall > 0 else float("inf")
 
     def summary(self) -> dict:
-        done = self._ns[:self.count]
+        n = self.count
+        bus = np.maximum(self._round_trip_ns[:n] - self._controller_ns[:n], 0)
         out = {}
-        for i, part in enumerate(PARTS):
-            us = done[:, i] / 1e3
+        for part, ns in zip(PARTS, (self._plant_ns[:n], bus, self._controller_ns[:n])):
+            us = ns / 1e3
             out[part] = ({"p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
                           "max_us": float(us.max())} if self.count else {})
         out["rtf_total"] = self.rtf_total()

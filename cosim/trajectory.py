@@ -78,13 +78,21 @@ def zero_order_hold(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray
 
 
 class ReferenceTrajectory:
-    """Filtered step trajectory sampled on the tick grid t = tick * dt."""
+    """Filtered step trajectory sampled on the tick grid t = tick * dt, a block of ticks at a time.
+
+    ``block(n)`` returns the values at the next ``n`` ticks. Per tick it costs
+    one state update ``x <- Ad @ x + Bd @ u`` (the same NumPy operations, so
+    the same numbers, as stepping tick by tick); the outputs ``Cx @ x + Du @ u``
+    of the whole block are one stacked matmul, which NumPy evaluates as the
+    same 2-D product per tick. A state that the update maps onto itself (bit
+    for bit) under a held input stays there until the next step, so such a
+    stretch is filled without updating.
+    """
 
     def __init__(self, steps: Sequence[TrajectoryStep], tau: float, dt: float):
         self.dt = dt
         self._step_ticks = np.array([round(s.t / dt) for s in steps], dtype=np.int64)
         self._raw = np.array([[s.v_x, s.v_y, s.w_z] for s in steps], dtype=float).reshape(-1, 3)
-        self._step_set = frozenset(int(k) for k in self._step_ticks)
         A, B, C = lag_cascade(tau)
         self._Ad, self._Bd = zero_order_hold(A, B, dt)
         powers = [np.linalg.matrix_power(A, n) for n in range(DERIVATIVES + 1)]
@@ -95,21 +103,44 @@ class ReferenceTrajectory:
     def reset(self) -> None:
         self.tick = 0
         self._x = np.zeros((FILTER_ORDER, len(CHANNELS)))
-        self._u = self.raw(0)[None, :]
+        self._hold_input()
 
     def raw(self, tick: int) -> np.ndarray:
         """Raw (unfiltered) values at ``tick``: the last step at or before it, else 0."""
         j = np.searchsorted(self._step_ticks, tick, side="right") - 1
         return self._raw[j] if j >= 0 else np.zeros(len(CHANNELS))
 
-    def sample(self) -> np.ndarray:
-        """Values at the current tick, in ``trajectory_signals()`` order."""
-        values = self._Cx @ self._x + self._Du @ self._u      # (derivative, channel)
-        return values.T.reshape(-1)
+    def block(self, n: int) -> np.ndarray:
+        """Values at ticks ``tick .. tick + n - 1`` (rows in ``trajectory_signals()`` order); advances n."""
+        states = np.empty((n, FILTER_ORDER, len(CHANNELS)))
+        inputs = np.empty((n, 1, len(CHANNELS)))
+        done = 0
+        while done < n:
+            held = min(n - done, self._next_step - self.tick)
+            self._advance_held(states[done:done + held])
+            inputs[done:done + held] = self._u
+            done += held
+            if self.tick == self._next_step:
+                self._hold_input()
+        values = np.matmul(self._Cx, states) + np.matmul(self._Du, inputs)  # (tick, derivative, channel)
+        return values.transpose(0, 2, 1).reshape(n, -1)
 
-    def advance(self) -> None:
-        """Move the filter to the next tick (input held over the tick)."""
-        self._x = self._Ad @ self._x + self._Bd @ self._u
-        self.tick += 1
-        if self.tick in self._step_set:
-            self._u = self.raw(self.tick)[None, :]
+    def _advance_held(self, states: np.ndarray) -> None:
+        """Fill ``states`` with the state at each of the next ticks under the held input."""
+        Ad, Bu, x = self._Ad, self._Bu, self._x
+        following = Ad @ x + Bu
+        if np.array_equal(following, x):
+            states[:] = x
+        else:
+            for k in range(len(states)):
+                states[k] = x
+                x = Ad @ x + Bu
+            self._x = x
+        self.tick += len(states)
+
+    def _hold_input(self) -> None:
+        """Take the raw input of the current tick; find the tick of the next step after it."""
+        self._u = self.raw(self.tick)[None, :]
+        self._Bu = self._Bd @ self._u
+        later = self._step_ticks[self._step_ticks > self.tick]
+        self._next_step = int(later[0]) if len(later) else np.iinfo(np.int64).max

@@ -46,11 +46,7 @@ def scenario_record(controller: str, duration: float, dt: float, steps, params=N
 
 
 def reference(steps, tau: float, dt: float, n: int) -> dict[str, np.ndarray]:
-    traj = ReferenceTrajectory([TrajectoryStep(**s) for s in steps], tau, dt)
-    rows = np.empty((n, len(trajectory_signals())))
-    for k in range(n):
-        rows[k] = traj.sample()
-        traj.advance()
+    rows = ReferenceTrajectory([TrajectoryStep(**s) for s in steps], tau, dt).block(n)
     return {s.name: rows[:, j] for j, s in enumerate(trajectory_signals())}
 
 

@@ -15,21 +15,23 @@ from cosim.frames import CommandFrame, FrameError, SensorFrame
 
 def test_frames_round_trip_bit_exactly():
     values = np.array([np.pi, -0.0, 1e-300, np.nextafter(1.0, 2.0)])
-    frame = SensorFrame(4)
-    tick, decoded = frame.decode(frame.encode(7, values))
-    assert tick == 7 and decoded.tobytes() == values.tobytes()
-    command = CommandFrame(2)
-    compute_ns, out = command.decode(command.encode(9, 1234, values[:2]), expected_tick=9)
-    assert compute_ns == 1234 and out.tobytes() == values[:2].tobytes()
+    sender, receiver = SensorFrame(4, values.copy()), SensorFrame(4)
+    assert receiver.decode(sender.encode(7)) == 7
+    assert receiver.values.tobytes() == values.tobytes()
+    row = np.zeros(6)
+    command, into_row = CommandFrame(2, values[:2].copy()), CommandFrame(2, row[4:])
+    assert into_row.decode(command.encode(9, 1234), expected_tick=9) == 1234
+    assert row[4:].tobytes() == values[:2].tobytes() and not row[:4].any()
 
 
-def test_malformed_and_out_of_order_frames_are_refused():
+def test_malformed_and_out_of_order_frames_are_refused_and_change_nothing():
+    payload = CommandFrame(2, np.ones(2)).encode(5, 0)
     command = CommandFrame(2)
-    payload = command.encode(5, 0, np.zeros(2))
     with pytest.raises(FrameError, match="expected tick 6, got tick 5"):
         command.decode(payload, expected_tick=6)
     with pytest.raises(FrameError, match="malformed command frame: 31 bytes, expected 32"):
         command.decode(payload[:-1], expected_tick=5)
+    assert not command.values.any()
 
 
 SENSORS = (Signal("omega", "rad/s"), Signal("ref.v_x", "m/s"))
@@ -46,8 +48,10 @@ def test_session_answers_ticks_with_the_schedule():
     ports = handshake.parse_reply(reply)
     assert [s.name for s in ports.outputs] == ["omega_cmd"]
     sensor, command = SensorFrame(2), CommandFrame(1)
-    answers = [command.decode(session.handle(sensor.encode(k, np.zeros(2))), k)[1][0]
-               for k in range(4)]
+    answers = []
+    for k in range(4):
+        command.decode(session.handle(sensor.encode(k)), k)
+        answers.append(command.values[0])
     assert answers == [0.0, 0.0, 0.5, 0.5]
     assert session.handle(b"") == b"" and session.finished
 

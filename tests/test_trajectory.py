@@ -29,10 +29,18 @@ def erlang_step_response(t: np.ndarray, tau: float) -> np.ndarray:
 
 
 def sample_run(trajectory: ReferenceTrajectory, n_ticks: int) -> np.ndarray:
-    rows = []
-    for _ in range(n_ticks):
-        rows.append(trajectory.sample())
-        trajectory.advance()
+    return trajectory.block(n_ticks)
+
+
+def tick_by_tick(steps, tau: float, dt: float, n_ticks: int) -> np.ndarray:
+    """The trajectory stepped one tick at a time with 2-D products (the reference for ``block``)."""
+    trajectory = ReferenceTrajectory(steps, tau, dt)
+    Ad, Bd, Cx, Du = trajectory._Ad, trajectory._Bd, trajectory._Cx, trajectory._Du
+    x, rows = np.zeros((4, 3)), []
+    for tick in range(n_ticks):
+        u = trajectory.raw(tick)[None, :]
+        rows.append((Cx @ x + Du @ u).T.reshape(-1))
+        x = Ad @ x + Bd @ u
     return np.array(rows)
 
 
@@ -63,6 +71,19 @@ def test_steps_superpose_and_channels_are_independent():
                                atol=1e-14)
     np.testing.assert_allclose(rows[:, columns["ref.v_y"]], 0.01 * shifted(5), atol=1e-14)
     np.testing.assert_allclose(rows[:, columns["ref.w_z"]], 0.03 * shifted(8), atol=1e-14)
+
+
+@pytest.mark.parametrize("blocks", [[3500], [1000, 1000, 1000, 500], [1, 999, 1500, 500, 7, 493]])
+def test_blocks_equal_tick_by_tick_bit_for_bit(blocks):
+    """Any split into blocks; steps inside and on block edges; at rest before the first step and
+    (tau = 10 ms) settled bit for bit from about 2.0 s until the step at 3.0 s."""
+    steps = [TrajectoryStep(0.2, v_x=0.03), TrajectoryStep(1.0, v_x=0.03, v_y=-0.01),
+             TrajectoryStep(1.5, v_x=0.01, v_y=0.02, w_z=0.2), TrajectoryStep(3.0, w_z=0.2)]
+    expected = tick_by_tick(steps, 0.01, DT, sum(blocks))
+    trajectory = ReferenceTrajectory(steps, 0.01, DT)
+    rows = np.vstack([trajectory.block(n) for n in blocks])
+    assert rows.tobytes() == expected.tobytes()
+    assert trajectory.tick == sum(blocks)
 
 
 def test_signal_names_and_units():
