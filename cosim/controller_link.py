@@ -4,7 +4,9 @@ By default the controller runs in its own process, started here as
 ``python -m cosim.cli controller serve --endpoint URL`` on a fresh endpoint of
 the chosen transport; with ``attach`` the orchestrator connects to a
 controller that already listens; ``inproc`` calls the controller session in
-this process (no bus).
+this process (no bus). A UDP endpoint without a ``poll`` option gets the
+scenario's ``bus.udp_poll`` (for a spawned controller on both sides, with
+``attach`` on the orchestrator's).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from .controller_session import ControllerSession
 
 
 class ControllerLink:
-    def __init__(self, transport: str, controller: str, attach: str | None = None):
+    def __init__(self, transport: str, controller: str, attach: str | None = None,
+                 udp_poll: str = "block"):
         from . import transport as bus
         self.transport = transport
         self.process: subprocess.Popen | None = None
@@ -24,7 +27,7 @@ class ControllerLink:
             from .transport.inproc import InprocChannel
             self.channel, self.endpoint = InprocChannel(ControllerSession(controller)), "inproc"
             return
-        self.endpoint = attach or bus.free_endpoint(transport)
+        self.endpoint = _with_udp_poll(attach or bus.free_endpoint(transport), udp_poll)
         if attach is None:
             self.process = subprocess.Popen(
                 [sys.executable, "-m", "cosim.cli", "controller", "serve",
@@ -58,3 +61,12 @@ class ControllerLink:
                 return
             except subprocess.TimeoutExpired:
                 continue
+
+
+def _with_udp_poll(endpoint: str, udp_poll: str) -> str:
+    """``endpoint`` with ``poll=udp_poll`` added if it is UDP and does not choose itself."""
+    from .transport import parse_endpoint
+    parsed = parse_endpoint(endpoint)
+    if parsed.scheme != "udp" or "poll" in parsed.options:
+        return endpoint
+    return f"{endpoint}{'&' if '?' in endpoint else '?'}poll={udp_poll}"

@@ -77,7 +77,7 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         write_run_json(out_dir, record)
         link = None
         try:
-            link = ControllerLink(transport, scenario.controller.name, attach)
+            link = ControllerLink(transport, scenario.controller.name, attach, scenario.bus.udp_poll)
             loop = _Lockstep(scenario, plant, link, realtime)
         except (handshake.HandshakeError, TransportError) as err:
             record.update(status="aborted", reason=f"session not opened: {err}")

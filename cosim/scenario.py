@@ -91,6 +91,10 @@ class TrajectoryConfig(_Strict):
 class BusConfig(_Strict):
     transport: Literal["zmq", "zmq-ipc", "udp", "shm", "inproc"] = "zmq"
     timeout: float = Field(2.0, gt=0, description="s, abort when the controller is silent this long")
+    udp_poll: Literal["block", "busy"] = Field(
+        "block", description="how a UDP side waits for a datagram: 'block' sleeps in the kernel, "
+        "'busy' spins on a non-blocking socket (a lower round trip for a core per side); "
+        "block is the default because it degrades gracefully when the cores are shared")
 
 
 class OutputConfig(_Strict):

@@ -72,15 +72,26 @@ def test_results_carry_units_and_run_json(tmp_path, single_wheel_rig_fmu):
     assert len(csv_lines) == 501 and csv_lines[0].startswith("tick,time[s],x[m]")
 
 
-@pytest.mark.parametrize("transport", ["zmq", "zmq-ipc", "udp", "shm"])
-def test_every_transport_gives_bit_identical_results(tmp_path, single_wheel_rig_fmu, transport):
+@pytest.mark.parametrize("transport, udp_poll", [("zmq", "block"), ("zmq-ipc", "block"),
+                                                 ("udp", "block"), ("udp", "busy"), ("shm", "block")])
+def test_every_transport_gives_bit_identical_results(tmp_path, single_wheel_rig_fmu, transport,
+                                                     udp_poll):
     reference = table(run(tmp_path, single_wheel_rig_fmu, "duration=2.5", name="inproc"))
-    outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.5", transport=transport, name=transport)
+    outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.5", f'bus.udp_poll="{udp_poll}"',
+                  transport=transport, name=transport)
     assert outcome.status == "completed", outcome.reason
     rows = table(outcome)
     assert rows.keys() == reference.keys()
     for name, values in reference.items():
         assert values.tobytes() == rows[name].tobytes(), name
+
+
+def test_udp_endpoints_get_the_scenario_poll_mode_unless_they_choose():
+    from cosim.controller_link import _with_udp_poll
+    assert _with_udp_poll("udp://127.0.0.1:5000", "busy") == "udp://127.0.0.1:5000?poll=busy"
+    assert _with_udp_poll("udp://h:1?linger=0", "block") == "udp://h:1?linger=0&poll=block"
+    assert _with_udp_poll("udp://h:1?poll=block", "busy") == "udp://h:1?poll=block"
+    assert _with_udp_poll("shm://x", "busy") == "shm://x"
 
 
 def start_faulty_controller(mode: str, tick: int, kind: str = "zmq") -> tuple[str, subprocess.Popen]:

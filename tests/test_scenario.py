@@ -35,6 +35,8 @@ def test_overrides_use_toml_values(tmp_path):
         "duration=2.5", "plant.parameters.k_s=2e5", 'bus.transport="udp"', "output.csv=true"])
     assert scenario.duration == 2.5 and scenario.plant.parameters == {"k_s": 2e5}
     assert scenario.bus.transport == "udp" and scenario.output.csv is True
+    assert scenario.bus.udp_poll == "block"
+    assert load_scenario(write(tmp_path, MINIMAL), ['bus.udp_poll="busy"']).bus.udp_poll == "busy"
 
 
 @pytest.mark.parametrize("old, new, expected", [
