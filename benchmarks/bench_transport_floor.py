@@ -1,8 +1,9 @@
 """Round-trip floor of each transport, raw and through cosim.transport's channels.
 
-Two Python processes ping-pong an 80-double (640-byte) payload: this process
-is the client and times each send + receive; the echo server is this script
-started again with ``--serve``. "raw" is the least a transport can do from
+Two Python processes ping-pong a request and a reply payload (by default of
+the RoverPlant lockstep frames' sizes, 992 and 64 bytes): this process is the
+client and times each send + receive; the server (it copies each request out
+and sends the reply) is this script started again with ``--serve``. "raw" is the least a transport can do from
 Python (pyzmq REQ/REP; plain UDP sockets, blocking or busy-polled; two spinning
 counters in shared memory); "channel" is the same traffic through
 ``cosim.transport.listen``/``connect``. Both run in the same invocation,
@@ -18,7 +19,7 @@ makes blocking round trips several times faster and busy-waiting ones
 slower, and the numbers bimodal.
 
 Usage: ``python benchmarks/bench_transport_floor.py [--round-trips N] [--repeat R]
-[--cpus split|any] [--only NAME ...] [--json]``
+[--cpus split|any] [--request-bytes B] [--reply-bytes B] [--only NAME ...] [--json]``
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ sys.path.insert(0, str(ROOT))
 
 from cosim.transport import connect, free_endpoint, listen  # noqa: E402
 
-PAYLOAD = np.arange(80, dtype=np.float64).tobytes()
+REQUEST_BYTES, REPLY_BYTES = 992, 64  # the RoverPlant sensor and command frames
 WARMUP = 1000
 # transport name -> (raw case, channel case, endpoint kind)
 TRANSPORTS = {
@@ -64,6 +65,11 @@ def host_port(endpoint: str) -> tuple[str, int]:
     return host, int(port)
 
 
+def payloads(request_bytes: int, reply_bytes: int) -> tuple[bytes, bytes]:
+    """The request and reply payloads of the given sizes (distinct, recognisable bytes)."""
+    return bytes(i % 251 for i in range(request_bytes)), bytes(i % 241 for i in range(reply_bytes))
+
+
 # ----------------------------------------------------------------- raw shared memory ping-pong
 
 def shm_views(shm: SharedMemory):
@@ -72,36 +78,39 @@ def shm_views(shm: SharedMemory):
     return buf[0:8].cast("Q"), buf[64:72].cast("Q"), buf[128:4224], buf[4224:8320]
 
 
-def raw_shm_serve(name: str, total: int) -> None:
+def raw_shm_serve(name: str, total: int, request: bytes, reply: bytes) -> None:
     shm = SharedMemory(name=name, create=True, size=8320)
     req, rep, req_data, rep_data = shm_views(shm)
-    n = len(PAYLOAD)
+    n_request, n_reply = len(request), len(reply)
     ready()
     for k in range(1, total + 1):
         while req[0] != k:
             pass
-        rep_data[:n] = bytes(req_data[:n])
+        received = bytes(req_data[:n_request])
+        rep_data[:n_reply] = reply
         rep[0] = k
+    assert received == request
     for view in (req, rep, req_data, rep_data):
         view.release()
     shm.close()
     shm.unlink()
 
 
-def raw_shm_client(name: str, total: int) -> np.ndarray:
+def raw_shm_client(name: str, total: int, request: bytes, reply: bytes) -> np.ndarray:
     shm = SharedMemory(name=name)
     resource_tracker.unregister(shm._name, "shared_memory")
     req, rep, req_data, rep_data = shm_views(shm)
-    n, clock, samples = len(PAYLOAD), time.perf_counter_ns, np.empty(total, dtype=np.int64)
+    n_request, n_reply = len(request), len(reply)
+    clock, samples = time.perf_counter_ns, np.empty(total, dtype=np.int64)
     for k in range(1, total + 1):
         start = clock()
-        req_data[:n] = PAYLOAD
+        req_data[:n_request] = request
         req[0] = k
         while rep[0] != k:
             pass
-        reply = bytes(rep_data[:n])
+        received = bytes(rep_data[:n_reply])
         samples[k - 1] = clock() - start
-    assert reply == PAYLOAD
+    assert received == reply
     for view in (req, rep, req_data, rep_data):
         view.release()
     shm.close()
@@ -110,7 +119,7 @@ def raw_shm_client(name: str, total: int) -> np.ndarray:
 
 # ----------------------------------------------------------------- raw UDP and zmq ping-pong
 
-def raw_udp_serve(endpoint: str, total: int, busy: bool) -> None:
+def raw_udp_serve(endpoint: str, total: int, busy: bool, request: bytes, reply: bytes) -> None:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(host_port(endpoint))
     sock.setblocking(not busy)
@@ -122,51 +131,54 @@ def raw_udp_serve(endpoint: str, total: int, busy: bool) -> None:
                 break
             except BlockingIOError:
                 pass
-        sock.sendto(data, address)
+        sock.sendto(reply, address)
+    assert data == request
     sock.close()
 
 
-def raw_udp_client(endpoint: str, total: int, busy: bool) -> np.ndarray:
+def raw_udp_client(endpoint: str, total: int, busy: bool, request: bytes, reply: bytes) -> np.ndarray:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.connect(host_port(endpoint))
     sock.setblocking(not busy)
     clock, samples = time.perf_counter_ns, np.empty(total, dtype=np.int64)
     for i in range(total):
         start = clock()
-        sock.send(PAYLOAD)
+        sock.send(request)
         while True:
             try:
-                reply = sock.recv(2048)
+                received = sock.recv(2048)
                 break
             except BlockingIOError:
                 pass
         samples[i] = clock() - start
-    assert reply == PAYLOAD
+    assert received == reply
     sock.close()
     return samples
 
 
-def raw_zmq_serve(endpoint: str, total: int) -> None:
+def raw_zmq_serve(endpoint: str, total: int, request: bytes, reply: bytes) -> None:
     sock = zmq.Context.instance().socket(zmq.REP)
     sock.bind(zmq_address(endpoint))
     ready()
     for _ in range(total):
-        sock.send(sock.recv())
+        received = sock.recv()
+        sock.send(reply)
+    assert received == request
     sock.close(linger=1000)
     if endpoint.startswith("zmq+ipc://"):
         os.unlink(endpoint[len("zmq+ipc://"):])  # libzmq leaves the socket file behind
 
 
-def raw_zmq_client(endpoint: str, total: int) -> np.ndarray:
+def raw_zmq_client(endpoint: str, total: int, request: bytes, reply: bytes) -> np.ndarray:
     sock = zmq.Context.instance().socket(zmq.REQ)
     sock.connect(zmq_address(endpoint))
     clock, samples = time.perf_counter_ns, np.empty(total, dtype=np.int64)
     for i in range(total):
         start = clock()
-        sock.send(PAYLOAD)
-        reply = sock.recv()
+        sock.send(request)
+        received = sock.recv()
         samples[i] = clock() - start
-    assert reply == PAYLOAD
+    assert received == reply
     sock.close(linger=0)
     return samples
 
@@ -177,22 +189,24 @@ def zmq_address(endpoint: str) -> str:
 
 # ----------------------------------------------------------------- through cosim.transport
 
-def channel_serve(endpoint: str, total: int) -> None:
+def channel_serve(endpoint: str, total: int, request: bytes, reply: bytes) -> None:
     with listen(endpoint) as channel:
         ready()
         for _ in range(total):
-            channel.send(channel.recv(60.0))
+            received = channel.recv(60.0)
+            channel.send(reply)
+    assert received == request
 
 
-def channel_client(endpoint: str, total: int) -> np.ndarray:
+def channel_client(endpoint: str, total: int, request: bytes, reply: bytes) -> np.ndarray:
     clock, samples = time.perf_counter_ns, np.empty(total, dtype=np.int64)
     with connect(endpoint) as channel:
         for i in range(total):
             start = clock()
-            channel.send(PAYLOAD)
-            reply = channel.recv(60.0)
+            channel.send(request)
+            received = channel.recv(60.0)
             samples[i] = clock() - start
-    assert reply == PAYLOAD
+    assert received == reply
     return samples
 
 
@@ -202,25 +216,25 @@ def ready() -> None:
     print("ready", flush=True)
 
 
-def serve(case: str, endpoint: str, total: int) -> None:
+def serve(case: str, endpoint: str, total: int, request: bytes, reply: bytes) -> None:
     if case == "raw-shm":
-        raw_shm_serve(endpoint.split("://", 1)[1], total)
+        raw_shm_serve(endpoint.split("://", 1)[1], total, request, reply)
     elif case.startswith("raw-udp"):
-        raw_udp_serve(endpoint, total, busy=case == "raw-udp-busy")
+        raw_udp_serve(endpoint, total, case == "raw-udp-busy", request, reply)
     elif case == "raw-zmq":
-        raw_zmq_serve(endpoint, total)
+        raw_zmq_serve(endpoint, total, request, reply)
     else:
-        channel_serve(endpoint, total)
+        channel_serve(endpoint, total, request, reply)
 
 
-def client(case: str, endpoint: str, total: int) -> np.ndarray:
+def client(case: str, endpoint: str, total: int, request: bytes, reply: bytes) -> np.ndarray:
     if case == "raw-shm":
-        return raw_shm_client(endpoint.split("://", 1)[1], total)
+        return raw_shm_client(endpoint.split("://", 1)[1], total, request, reply)
     if case.startswith("raw-udp"):
-        return raw_udp_client(endpoint, total, busy=case == "raw-udp-busy")
+        return raw_udp_client(endpoint, total, case == "raw-udp-busy", request, reply)
     if case == "raw-zmq":
-        return raw_zmq_client(endpoint, total)
-    return channel_client(endpoint, total)
+        return raw_zmq_client(endpoint, total, request, reply)
+    return channel_client(endpoint, total, request, reply)
 
 
 def pin(cpu: int | None) -> None:
@@ -234,23 +248,27 @@ def split_cpus() -> tuple[int, int] | tuple[None, None]:
     return (cpus[0], cpus[1]) if len(cpus) >= 2 else (None, None)
 
 
-def measure(case: str, kind: str, round_trips: int, server_cpu: int | None) -> np.ndarray:
-    """Start the echo server for ``case``; the durations (ns) of ``round_trips`` after the warm-up."""
+def measure(case: str, kind: str, round_trips: int, server_cpu: int | None,
+            request_bytes: int = REQUEST_BYTES, reply_bytes: int = REPLY_BYTES) -> np.ndarray:
+    """Start the server for ``case``; the durations (ns) of ``round_trips`` after the warm-up."""
     endpoint = endpoint_for(kind)
     total = WARMUP + round_trips
-    command = [sys.executable, __file__, "--serve", case, endpoint, str(total), str(server_cpu)]
+    command = [sys.executable, __file__, "--serve", case, endpoint, str(total), str(server_cpu),
+               str(request_bytes), str(reply_bytes)]
     server = subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
     try:
         readable, _, _ = select.select([server.stdout], [], [], 60.0)
         if not readable or server.stdout.readline().strip() != "ready":
             raise RuntimeError(f"{case} server on {endpoint} did not start")
-        samples = client(case, endpoint, total)[WARMUP:]
+        samples = client(case, endpoint, total, *payloads(request_bytes, reply_bytes))[WARMUP:]
         server.wait(timeout=60.0)
     finally:
         if server.poll() is None:
             server.kill()
             server.wait()
         server.stdout.close()
+    if server.returncode != 0:
+        raise RuntimeError(f"{case} server on {endpoint} failed (exit {server.returncode})")
     return samples
 
 
@@ -259,7 +277,8 @@ def summary(samples: list[np.ndarray]) -> dict[str, float]:
     return {"median_us": float(np.median(joined)) / 1e3, "p99_us": float(np.percentile(joined, 99)) / 1e3}
 
 
-def run(names: list[str], round_trips: int, repeat: int, cpus: str) -> dict[str, dict]:
+def run(names: list[str], round_trips: int, repeat: int, cpus: str,
+        request_bytes: int, reply_bytes: int) -> dict[str, dict]:
     client_cpu, server_cpu = split_cpus() if cpus == "split" else (None, None)
     pin(client_cpu)
     results = {}
@@ -267,8 +286,8 @@ def run(names: list[str], round_trips: int, repeat: int, cpus: str) -> dict[str,
         raw_case, channel_case, kind = TRANSPORTS[name]
         raw_samples, channel_samples = [], []
         for _ in range(repeat):
-            raw_samples.append(measure(raw_case, kind, round_trips, server_cpu))
-            channel_samples.append(measure(channel_case, kind, round_trips, server_cpu))
+            for case, samples in ((raw_case, raw_samples), (channel_case, channel_samples)):
+                samples.append(measure(case, kind, round_trips, server_cpu, request_bytes, reply_bytes))
         raw, channel = summary(raw_samples), summary(channel_samples)
         results[name] = {"raw": raw, "channel": channel,
                          "ratio_median": channel["median_us"] / raw["median_us"],
@@ -277,26 +296,31 @@ def run(names: list[str], round_trips: int, repeat: int, cpus: str) -> dict[str,
 
 
 def main() -> int:
-    if len(sys.argv) == 6 and sys.argv[1] == "--serve":
+    if len(sys.argv) == 8 and sys.argv[1] == "--serve":
         pin(None if sys.argv[5] == "None" else int(sys.argv[5]))
-        serve(sys.argv[2], sys.argv[3], int(sys.argv[4]))
+        serve(sys.argv[2], sys.argv[3], int(sys.argv[4]), *payloads(int(sys.argv[6]), int(sys.argv[7])))
         return 0
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--round-trips", type=int, default=10_000, help="timed round trips per run")
     parser.add_argument("--repeat", type=int, default=3, help="runs per case, raw and channel alternating")
     parser.add_argument("--cpus", choices=["split", "any"], default="split",
                         help="pin client and server to two CPUs, or leave them to the scheduler")
+    parser.add_argument("--request-bytes", type=int, default=REQUEST_BYTES, help="request payload size (<= 4096)")
+    parser.add_argument("--reply-bytes", type=int, default=REPLY_BYTES, help="reply payload size (<= 4096)")
     parser.add_argument("--only", nargs="+", choices=list(TRANSPORTS), default=list(TRANSPORTS),
                         help="transports to measure")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
-    results = run(args.only, args.round_trips, args.repeat, args.cpus)
+    results = run(args.only, args.round_trips, args.repeat, args.cpus,
+                  args.request_bytes, args.reply_bytes)
     if args.json:
-        print(json.dumps({"payload_bytes": len(PAYLOAD), "round_trips": args.round_trips,
+        print(json.dumps({"request_bytes": args.request_bytes, "reply_bytes": args.reply_bytes,
+                          "round_trips": args.round_trips,
                           "repeat": args.repeat, "warmup": WARMUP, "cpus": args.cpus,
                           "transports": results}, indent=2))
         return 0
-    print(f"Round trip of {len(PAYLOAD)} bytes between two processes (CPUs: {args.cpus}), "
+    print(f"Round trip of {args.request_bytes} + {args.reply_bytes} bytes between two processes "
+          f"(CPUs: {args.cpus}), "
           f"{args.repeat} x {args.round_trips} timed after {WARMUP} warm-up each (us)")
     print(f"  {'transport':10s} {'raw median':>11s} {'raw p99':>9s} {'chan median':>12s} "
           f"{'chan p99':>9s} {'ratio med':>10s} {'ratio p99':>10s}")

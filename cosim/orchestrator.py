@@ -85,6 +85,8 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
             if link is not None:
                 link.close()
             raise
+        record["frame_bytes"] = {"sensor": loop.sensor_frame.nbytes,
+                                 "command": loop.command_frame.nbytes}
         writer = ResultWriter(out_dir, loop.columns, scenario.step_size,
                               scenario.output.row_group_ticks, scenario.output.csv)
         try:
