@@ -3,14 +3,15 @@
 For each transport, in one run: a lockstep run of ``scenarios/rover_openloop.toml``
 (RoverPlant with the ``openloop`` controller in its own process; ``--plant rig``
 for ``scenarios/rig_openloop.toml``) whose per-tick bus time (round trip less
-the controller's own compute time) is read from its ``run.json``, then the raw
+the controller side's time; ``cosim.timing``) is read from its ``run.json``, then the raw
 ping-pong floor between two Python processes (``bench_transport_floor``:
 pyzmq REQ/REP, plain UDP sockets blocking or busy-polled, two shared-memory
 counters) with the run's own frame sizes (``run.json`` ``frame_bytes``; the
 rover's are 992 bytes up, 64 down). UDP runs twice, with ``bus.udp_poll``
 block and busy, each beside its own floor (``udp`` selects both). Reported:
 floor and bus medians and p99 (us), their ratio (the issue's bar: <= 1.5),
-plant step and controller compute medians, and ``rtf_total``. Nothing is
+plant step, controller-side and orchestrator medians (``cosim.timing``: the
+four add up to the tick), and ``rtf_total``. Nothing is
 pinned to a CPU, in both measurements alike.
 
 Usage: ``python benchmarks/bench_lockstep.py [--plant rover|rig] [--duration S] [--only shm udp ...] [--json]``
@@ -60,7 +61,7 @@ def lockstep(transport: str, udp_poll: str, duration: float, scenario_file: Path
     if outcome.status != "completed":
         raise RuntimeError(f"{transport}: {outcome.reason}")
     timing = record["timing"]
-    return {part: timing[part] for part in ("plant", "bus", "controller")} | {
+    return {part: timing[part] for part in ("plant", "bus", "controller", "orchestrator")} | {
         "rtf_total": timing["rtf_total"], "frame_bytes": record["frame_bytes"]}
 
 
@@ -85,14 +86,15 @@ def main() -> int:
         return 0
     print(f"Lockstep {SCENARIOS[args.plant].name}, {args.duration:g} s simulated, per tick (us)")
     print(f"{'transport':10s} {'floor p50':>10s} {'floor p99':>10s} {'bus p50':>9s} {'ratio':>6s} "
-          f"{'bus p99':>8s} {'plant p50':>10s} {'ctrl p50':>9s} {'rtf_total':>10s}")
+          f"{'bus p99':>8s} {'plant p50':>10s} {'ctrl p50':>9s} {'orch p50':>9s} {'rtf_total':>10s}")
     for transport, r in results.items():
         lock, base = r["lockstep"], r["floor"]
         floor_text = f"{base['median_us']:10.1f} {base['p99_us']:10.1f}" if base else f"{'-':>10s} {'-':>10s}"
         ratio_text = f"{r['ratio_median']:6.2f}" if base else f"{'-':>6s}"
         print(f"{transport:10s} {floor_text} {lock['bus']['p50_us']:9.1f} {ratio_text} "
               f"{lock['bus']['p99_us']:8.1f} {lock['plant']['p50_us']:10.1f} "
-              f"{lock['controller']['p50_us']:9.1f} {lock['rtf_total']:10.1f}")
+              f"{lock['controller']['p50_us']:9.1f} {lock['orchestrator']['p50_us']:9.1f} "
+              f"{lock['rtf_total']:10.1f}")
     return 0
 
 

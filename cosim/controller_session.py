@@ -34,8 +34,8 @@ class ControllerSession:
         if payload == END_OF_RUN:
             self.finished = True
             return END_OF_RUN
-        tick = self._sensor.decode(payload)
         start = time.perf_counter_ns()
+        tick = self._sensor.decode(payload)
         self._outputs[:] = self.controller.step(tick, self._sensor.values[self._select])
         if self._diagnostics.size:
             self._diagnostics[:] = self.controller.diagnostic_values()

@@ -8,8 +8,9 @@ Command frame (controller -> orchestrator)::
 
     uint64 tick (echo) | uint64 compute_ns | float64 values[n_outputs + n_diagnostics]
 
-``compute_ns`` is the controller's own step time (for the timing split; it
-never enters the results). An empty payload in either direction ends the run.
+``compute_ns`` is the controller side's time for the frame, decoding it,
+stepping the controller and filling the answer's values, as that side measured
+it (for the timing split, ``cosim.timing``; it never enters the results). An empty payload in either direction ends the run.
 The signal names, units and order of both frames are fixed by the handshake
 (``cosim.handshake``).
 

@@ -1,11 +1,21 @@
 """Wall-time accounting of a lockstep run.
 
-Per tick three durations are kept (nanoseconds): the plant step (set inputs,
-doStep, read outputs), the bus round trip less the controller's own compute
-time, and the controller compute time as the controller measured it. The
-summary gives p50 / p99 / max in microseconds for each, the total real-time
-factor (simulated time over the wall time of the tick loop, from ``start``)
-and a rolling one per simulated second.
+Per tick (nanoseconds):
+
+* ``plant``: setting the commanded inputs and ``doStep``;
+* ``bus``: the transport alone, the round trip from handing the encoded sensor
+  frame to the channel until the command frame is back, less the controller
+  side's time (``compute_ns`` in the command frame);
+* ``controller``: the controller side's time as it measured it: decoding the
+  sensor frame, the controller's step, filling the command frame's values;
+* ``orchestrator``: the rest of the tick's wall time (reading the plant
+  outputs, the reference trajectory, encoding and decoding frames, appending
+  the row, this accounting; with ``--realtime`` also the pacing sleep): the
+  tick's share of the loop's wall time less the three above.
+
+The summary gives p50 / p99 / max in microseconds for each, the total
+real-time factor (simulated time over the wall time of the tick loop, from
+``start``) and a rolling one per simulated second.
 """
 
 from __future__ import annotations
@@ -14,7 +24,7 @@ import time
 
 import numpy as np
 
-PARTS = ("plant", "bus", "controller")
+PARTS = ("plant", "bus", "controller", "orchestrator")
 
 
 class TickTimer:
@@ -47,9 +57,12 @@ class TickTimer:
 
     def summary(self) -> dict:
         n = self.count
-        bus = np.maximum(self._round_trip_ns[:n] - self._controller_ns[:n], 0)
+        plant, round_trip = self._plant_ns[:n], self._round_trip_ns[:n]
+        bus = np.maximum(round_trip - self._controller_ns[:n], 0)
+        ticks = np.diff(self._tick_end_ns[:n], prepend=self._start_ns)
+        orchestrator = np.maximum(ticks - plant - round_trip, 0)
         out = {}
-        for part, ns in zip(PARTS, (self._plant_ns[:n], bus, self._controller_ns[:n])):
+        for part, ns in zip(PARTS, (plant, bus, self._controller_ns[:n], orchestrator)):
             us = ns / 1e3
             out[part] = ({"p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
                           "max_us": float(us.max())} if self.count else {})

@@ -43,18 +43,22 @@ class Channel(Protocol):
 class LockstepChannel:
     """Base class: endpoint, role, turn-taking checks, idempotent close, context manager.
 
-    ``_outstanding`` is True on the connect side between ``send`` and the
-    reply's ``recv``, and on the listen side between the request's ``recv``
-    and the reply's ``send``. Subclasses call ``_begin_send`` (which checks
-    the turn and returns the payload as bytes) or ``_begin_recv`` first, then
-    ``_sent``/``_received`` once the operation succeeded, and implement
-    ``_release`` (free sockets or memory; called once by ``close``).
+    Both roles alternate the same way once started: after a ``send`` only
+    ``recv`` may follow, after a ``recv`` only ``send`` (the connect side
+    starts with ``send``, the listen side with ``recv``). ``_may_send`` and
+    ``_may_recv`` say whose turn it is (both False once closed), so the turn
+    check on the per-message path is one attribute test. Subclasses call
+    ``_begin_send`` (which checks the turn and returns the payload as bytes)
+    or ``_begin_recv`` first, then ``_sent``/``_received`` once the operation
+    succeeded, and implement ``_release`` (free sockets or memory; called
+    once by ``close``).
     """
 
     def __init__(self, endpoint: str, role: str):
         self.endpoint = endpoint
         self.role = role
-        self._outstanding = False
+        self._may_send = role == CONNECT
+        self._may_recv = role == LISTEN
         self._closed = False
 
     def __enter__(self):
@@ -71,6 +75,7 @@ class LockstepChannel:
         if self._closed:
             return
         self._closed = True
+        self._may_send = self._may_recv = False
         self._release()
 
     def _release(self) -> None:
@@ -81,26 +86,31 @@ class LockstepChannel:
 
     def _begin_send(self, payload: bytes) -> bytes:
         """Check the turn; return the payload as ``bytes`` (bytes-like objects are copied)."""
-        if self._closed:
-            raise self._error("send() on a closed channel")
-        if not isinstance(payload, (bytes, bytearray, memoryview)):
+        if not self._may_send:
+            raise self._out_of_turn("send")
+        if type(payload) is bytes:
+            return payload
+        if not isinstance(payload, (bytearray, memoryview)):
             raise self._error(f"payload must be bytes, not {type(payload).__name__}")
-        if self._outstanding != (self.role == LISTEN):
-            turn = "the reply to the previous request has not been received" \
-                if self.role == CONNECT else "no request has been received to reply to"
-            raise self._error(f"send() out of turn on the {self.role} side: {turn}")
-        return payload if type(payload) is bytes else bytes(payload)
+        return bytes(payload)
 
     def _begin_recv(self) -> None:
+        if not self._may_recv:
+            raise self._out_of_turn("recv")
+
+    def _out_of_turn(self, call: str) -> TransportError:
         if self._closed:
-            raise self._error("recv() on a closed channel")
-        if self._outstanding != (self.role == CONNECT):
+            return self._error(f"{call}() on a closed channel")
+        if call == "send":
+            turn = "the reply to the previous request has not been received" \
+                if self.role == CONNECT else "no request has been received to reply to"
+        else:
             turn = "no request has been sent" if self.role == CONNECT \
                 else "the previous request has not been answered with send()"
-            raise self._error(f"recv() out of turn on the {self.role} side: {turn}")
+        return self._error(f"{call}() out of turn on the {self.role} side: {turn}")
 
     def _sent(self) -> None:
-        self._outstanding = self.role == CONNECT
+        self._may_send, self._may_recv = False, True
 
     def _received(self) -> None:
-        self._outstanding = self.role == LISTEN
+        self._may_send, self._may_recv = True, False

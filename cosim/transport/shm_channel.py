@@ -81,15 +81,20 @@ def block_size(capacity: int) -> int:
 
 
 class _Slot:
-    """One direction of the block: a 64-byte word area (seq, length, crc) and the payload area."""
+    """One direction of the block: a 64-byte word area (seq, length, crc) and the payload area.
 
-    __slots__ = ("meta", "data", "capacity", "checked")
+    ``read`` keeps the view of the last length it read: lockstep frames
+    repeat their length, so a read is then one copy out of the block.
+    """
+
+    __slots__ = ("meta", "data", "capacity", "checked", "_length", "_view")
 
     def __init__(self, buf: memoryview, offset: int, capacity: int, checked: bool):
         self.meta = buf[offset:offset + ALIGN].cast("Q")
         self.data = buf[offset + ALIGN:offset + ALIGN + capacity]
         self.capacity = capacity
         self.checked = checked
+        self._length, self._view = 0, self.data[:0]
 
     def write(self, seq: int, payload: bytes) -> None:
         """Copy the payload, then length (and CRC), then publish ``seq`` (the last store)."""
@@ -103,14 +108,18 @@ class _Slot:
     def read(self, seq: int) -> bytes | None:
         """The payload published as ``seq``; None if (checked blocks) not all of it is visible yet."""
         n = self.meta[LENGTH]
-        if n > self.capacity:
-            return None
-        payload = bytes(self.data[:n])
+        if n != self._length:
+            if n > self.capacity:
+                return None
+            self._view.release()
+            self._length, self._view = n, self.data[:n]
+        payload = bytes(self._view)
         if self.checked and zlib.crc32(payload, seq & 0xFFFFFFFF) != self.meta[CRC]:
             return None
         return payload
 
     def release(self) -> None:
+        self._view.release()
         self.meta.release()
         self.data.release()
 
@@ -133,29 +142,27 @@ class _ShmChannel(LockstepChannel):
         self._slots = (_Slot(shm.buf, ALIGN, capacity, checked),
                        _Slot(shm.buf, offset, capacity, checked))
 
-    def _check_size(self, payload: bytes) -> None:
-        capacity = self._slots[0].capacity
-        if len(payload) > capacity:
-            raise self._error(f"payload of {len(payload)} bytes exceeds the slot capacity "
-                              f"of {capacity} (endpoint option ?size=)")
+    def _too_big(self, payload: bytes) -> TransportError:
+        return self._error(f"payload of {len(payload)} bytes exceeds the slot capacity "
+                           f"of {self._slots[0].capacity} (endpoint option ?size=)")
 
     def _wait(self, slot: _Slot, seq: int, deadline: float) -> bytes | None:
         """The message ``seq`` of ``slot``, or None if it was not published by ``deadline``."""
         meta = slot.meta
-        for _ in SPIN_RANGE:
-            if meta[SEQ] == seq:
-                break
-        else:
-            backoff = Backoff(deadline)
-            while meta[SEQ] != seq:
-                if not backoff.pause():
-                    return None
-        return self._read_back(slot, seq)
+        if meta[SEQ] != seq:
+            for _ in SPIN_RANGE:
+                if meta[SEQ] == seq:
+                    break
+            else:
+                backoff = Backoff(deadline)
+                while meta[SEQ] != seq:
+                    if not backoff.pause():
+                        return None
+        payload = slot.read(seq)
+        return payload if payload is not None else self._read_back(slot, seq)
 
     def _read_back(self, slot: _Slot, seq: int) -> bytes:
-        payload = slot.read(seq)
-        if payload is not None:
-            return payload
+        """Re-read a message whose first read failed its CRC until it matches."""
         backoff = Backoff(time.perf_counter() + CONSISTENCY_WAIT)
         while True:
             payload = slot.read(seq)
@@ -204,8 +211,10 @@ class ShmListenChannel(_ShmChannel):
 
     def send(self, payload: bytes) -> None:
         payload = self._begin_send(payload)
-        self._check_size(payload)
-        self._slots[1].write(self._seq, payload)
+        slot = self._slots[1]
+        if len(payload) > slot.capacity:
+            raise self._too_big(payload)
+        slot.write(self._seq, payload)
         self._sent()
 
     def _release(self) -> None:
@@ -248,9 +257,11 @@ class ShmConnectChannel(_ShmChannel):
         return reply
 
     def _publish(self, payload: bytes) -> None:
-        self._check_size(payload)
+        slot = self._slots[0]
+        if len(payload) > slot.capacity:
+            raise self._too_big(payload)
         self._seq += 1
-        self._slots[0].write(self._seq, payload)
+        slot.write(self._seq, payload)
 
     def _attach_until(self, deadline: float, timeout: float) -> None:
         while not self._try_attach():

@@ -1,4 +1,4 @@
-"""Busy-wait policy of the shared-memory transport and busy-polled UDP.
+"""Busy-wait policy of the shared-memory transport.
 
 A waiter first checks its condition ``SPIN_ITERATIONS`` times back to back
 (the reply of a lockstep peer usually arrives within microseconds), then
