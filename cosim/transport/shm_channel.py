@@ -1,11 +1,11 @@
-"""Shared-memory transport: one block, a request slot and a reply slot, busy-waiting.
+"""Shared-memory transport: one block, a request slot and a reply slot; spin, then sleep.
 
 Block layout (native byte order, 64-byte aligned; ``C`` = payload capacity
 per slot, rounded up to 64)::
 
     0            header   uint64 magic "COSIMSHM", version, capacity, creator pid, checked
-    64           request  uint64 seq, length, crc; then C bytes of payload
-    128 + C      reply    uint64 seq, length, crc; then C bytes of payload
+    64           request  uint64 seq, length, crc, sleeping; then C bytes of payload
+    128 + C      reply    uint64 seq, length, crc, sleeping; then C bytes of payload
 
 Protocol (write-then-counter). The writer of a slot copies the payload into
 it, stores ``length`` (and, in checked blocks, ``crc = crc32(payload, seq mod
@@ -40,6 +40,16 @@ reader answers. That answer (the reader's counter store) is control-dependent
 on the check, so it cannot become visible before the loads it checked, and
 the peer cannot overwrite a slot still being read. x86 skips the CRC (it
 costs ~0.5 us per 640 bytes per side).
+
+Waiting. A reader spins on ``seq``, long or short as ``spin.SpinPolicy``
+decides. A wait that the spin did not end sleeps in the kernel: on Linux on a
+futex on the low 32 bits of ``seq`` (``futex``), after storing ``sleeping =
+1``; a writer that sees ``sleeping`` after publishing wakes it. That check
+may read ``sleeping`` before its own ``seq`` store is visible (x86 reorders a
+load before an earlier store) while the sleeper's kernel reads the old
+``seq``: the wake-up is then lost, so a sleep lasts at most ``SLEEP_SLICE``
+(1 ms) before the reader looks again. Elsewhere the reader polls with
+``spin.Backoff``.
 """
 
 from __future__ import annotations
@@ -54,15 +64,18 @@ from multiprocessing.shared_memory import SharedMemory
 
 from .channel import CONNECT, LISTEN, LockstepChannel
 from .endpoint import Endpoint
+from . import futex
 from .errors import EndpointInUse, TransportError, TransportTimeout
-from .spin import SPIN_RANGE, Backoff
+from .spin import SPIN_RANGE, SPIN_SHORT, Backoff, SpinPolicy
+
+SLEEP_SLICE = 1e-3
 
 MAGIC = int.from_bytes(b"COSIMSHM", "little")
-VERSION = 1
+VERSION = 2
 DEFAULT_CAPACITY = 64 * 1024
 MAX_CAPACITY = 1 << 30
 ALIGN = 64
-SEQ, LENGTH, CRC = 0, 1, 2
+SEQ, LENGTH, CRC, SLEEPING = 0, 1, 2, 3
 H_MAGIC, H_VERSION, H_CAPACITY, H_PID, H_CHECKED = 0, 1, 2, 3, 4
 TSO_MACHINES = {"x86_64", "amd64", "i386", "i486", "i586", "i686", "x86"}
 CHECKED = platform.machine().lower() not in TSO_MACHINES  # weakly ordered CPU: verify CRCs
@@ -87,23 +100,27 @@ class _Slot:
     repeat their length, so a read is then one copy out of the block.
     """
 
-    __slots__ = ("meta", "data", "capacity", "checked", "_length", "_view")
+    __slots__ = ("meta", "data", "capacity", "checked", "seq_address", "_length", "_view")
 
     def __init__(self, buf: memoryview, offset: int, capacity: int, checked: bool):
         self.meta = buf[offset:offset + ALIGN].cast("Q")
         self.data = buf[offset + ALIGN:offset + ALIGN + capacity]
         self.capacity = capacity
         self.checked = checked
+        low_half = 0 if sys.byteorder == "little" else 4
+        self.seq_address = futex.address_of(buf, offset + low_half) if futex.AVAILABLE else 0
         self._length, self._view = 0, self.data[:0]
 
     def write(self, seq: int, payload: bytes) -> None:
-        """Copy the payload, then length (and CRC), then publish ``seq`` (the last store)."""
+        """Copy the payload, then length (and CRC), then publish ``seq``; wake a sleeping reader."""
         n = len(payload)
         self.data[:n] = payload
         self.meta[LENGTH] = n
         if self.checked:
             self.meta[CRC] = zlib.crc32(payload, seq & 0xFFFFFFFF)
         self.meta[SEQ] = seq
+        if self.meta[SLEEPING]:
+            futex.wake(self.seq_address)
 
     def read(self, seq: int) -> bytes | None:
         """The payload published as ``seq``; None if (checked blocks) not all of it is visible yet."""
@@ -134,6 +151,7 @@ class _ShmChannel(LockstepChannel):
         self._header: memoryview | None = None
         self._slots: tuple[_Slot, _Slot] | None = None
         self._seq = 0
+        self._policy = SpinPolicy()
 
     def _map(self, shm: SharedMemory, capacity: int, checked: bool) -> None:
         self._shm = shm
@@ -149,17 +167,42 @@ class _ShmChannel(LockstepChannel):
     def _wait(self, slot: _Slot, seq: int, deadline: float) -> bytes | None:
         """The message ``seq`` of ``slot``, or None if it was not published by ``deadline``."""
         meta = slot.meta
-        if meta[SEQ] != seq:
-            for _ in SPIN_RANGE:
-                if meta[SEQ] == seq:
-                    break
-            else:
-                backoff = Backoff(deadline)
-                while meta[SEQ] != seq:
-                    if not backoff.pause():
-                        return None
+        if meta[SEQ] != seq and not self._spin(meta, seq) and not self._sleep(slot, seq, deadline):
+            return None
         payload = slot.read(seq)
         return payload if payload is not None else self._read_back(slot, seq)
+
+    def _spin(self, meta: memoryview, seq: int) -> bool:
+        """Spin until ``seq`` is published, long or short (``spin.SpinPolicy``); True if it was."""
+        long = self._policy.spin_long()
+        for _ in SPIN_RANGE if long else SPIN_SHORT:
+            if meta[SEQ] == seq:
+                self._policy.ended(long, True)
+                return True
+        self._policy.ended(long, False)
+        return False
+
+    def _sleep(self, slot: _Slot, seq: int, deadline: float) -> bool:
+        """Sleep until ``seq`` is published (True) or ``deadline`` has passed (False)."""
+        meta = slot.meta
+        if not futex.AVAILABLE:
+            backoff = Backoff(deadline)
+            while meta[SEQ] != seq:
+                if not backoff.pause():
+                    return False
+            return True
+        meta[SLEEPING] = 1
+        try:
+            while True:
+                current = meta[SEQ]
+                if current == seq:
+                    return True
+                remaining = deadline - time.perf_counter()
+                if remaining <= 0:
+                    return False
+                futex.wait(slot.seq_address, current, min(remaining, SLEEP_SLICE))
+        finally:
+            meta[SLEEPING] = 0
 
     def _read_back(self, slot: _Slot, seq: int) -> bytes:
         """Re-read a message whose first read failed its CRC until it matches."""

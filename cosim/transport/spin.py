@@ -1,11 +1,20 @@
-"""Busy-wait policy of the shared-memory transport.
+"""Busy-wait policy of the shared-memory transport and busy-polled UDP.
 
-A waiter first checks its condition ``SPIN_ITERATIONS`` times back to back
-(the reply of a lockstep peer usually arrives within microseconds), then
-follows each failed check with ``time.sleep(0)``: that releases the GIL and
-enters the kernel, so another runnable task gets the core on this 2-core
-machine. Once the wait has lasted ``IDLE_AFTER`` seconds the peer is
-evidently busy (or gone) and each check is followed by a real
+A waiter first checks its condition back to back (the answer of a lockstep
+peer on another core usually comes within microseconds, the next request
+within a plant step). How long it spins adapts (``SpinPolicy``): long
+(``SPIN_ITERATIONS`` checks of a shared-memory word, ~80 us, or
+``SPIN_SECONDS`` of UDP polling) while such spins end the wait; after one
+that did not, short (``SPIN_SHORT`` checks, ``SPIN_SHORT_SECONDS``), except
+every ``PROBE_EVERY``-th wait, which spins long to find out whether that
+would now succeed. A long spin that fails means the peer did not run in the
+meantime, typically because it shares this core (two spinning sides on a
+loaded 2-core machine): spinning on would only delay it, and a waiter the
+kernel wakes runs soon, whereas one that spins is the one preempted. After
+the spin the transports wait in the kernel (a futex, ``poll``); where they
+cannot, ``Backoff`` follows each failed check with ``time.sleep(0)``, which
+releases the GIL and enters the kernel, so another runnable task gets the
+core, and once the wait has lasted ``IDLE_AFTER`` seconds with a real
 ``IDLE_SLEEP`` sleep, so an idle side stops burning a core; that costs at
 most about one ``IDLE_SLEEP`` (plus timer slack) of extra latency, and only
 on waits that are already that long.
@@ -16,9 +25,34 @@ from __future__ import annotations
 import time
 
 SPIN_ITERATIONS = 2000
+SPIN_RANGE = range(SPIN_ITERATIONS)
+SPIN_SHORT = range(100)
+SPIN_SECONDS = 100e-6
+SPIN_SHORT_SECONDS = 5e-6
+PROBE_EVERY = 64
 IDLE_AFTER = 0.005
 IDLE_SLEEP = 50e-6
-SPIN_RANGE = range(SPIN_ITERATIONS)
+
+
+class SpinPolicy:
+    """Whether one waiting side's next spin is long, learnt from how its spins ended."""
+
+    __slots__ = ("_long", "_waits")
+
+    def __init__(self):
+        self._long, self._waits = True, 0
+
+    def spin_long(self) -> bool:
+        """Whether the wait starting now spins long."""
+        self._waits += 1
+        return self._long or self._waits % PROBE_EVERY == 0
+
+    def ended(self, long: bool, caught: bool) -> None:
+        """A spin (long or short) ended; ``caught``: the condition came true during it."""
+        if not caught:
+            self._long = False
+        elif long:
+            self._long = True
 
 
 class Backoff:

@@ -35,12 +35,10 @@ Polling: ``udp://HOST:PORT`` uses a blocking socket whose receive timeout
 (SO_RCVTIMEO) is ``TICK`` = 10 ms, or less near a deadline: one system call
 per datagram, the clock checked at least every tick (so a retransmission is
 due at most a tick late); ``udp://HOST:PORT?poll=busy`` spins on a
-non-blocking socket for up to ``SPIN_SECONDS`` (100 us: a lockstep peer's
-answer, and the next request while the plant steps, usually come sooner),
-then waits in the kernel (``poll``, at most a tick at a time) like the
-blocking mode. A waiter that keeps spinning is the one the scheduler
-preempts when the cores are shared (with spinning only, a loaded 2-core
-machine saw millisecond round trips); one woken from the kernel runs soon.
+non-blocking socket, long or short as ``spin.SpinPolicy`` decides, then
+waits in the kernel (``poll``, at most a tick at a time) like the blocking
+mode (with spinning only, a loaded 2-core machine saw millisecond round
+trips).
 """
 
 from __future__ import annotations
@@ -56,6 +54,7 @@ import time
 from .channel import CONNECT, LISTEN, LockstepChannel
 from .endpoint import Endpoint
 from .errors import EndpointInUse, TransportError, TransportTimeout
+from .spin import SPIN_SECONDS, SPIN_SHORT_SECONDS, SpinPolicy
 
 HEADER = struct.Struct("<4sB3xIQ")
 MAGIC = b"CSU1"
@@ -66,7 +65,6 @@ RTO_INITIAL = 0.020
 RTO_MAX = 0.320
 LINGER = 0.5
 TICK = 0.010  # longest single blocking receive: a constant SO_RCVTIMEO needs no setsockopt per call
-SPIN_SECONDS = 100e-6  # poll=busy: how long to spin before waiting in the kernel
 _LOST = (BlockingIOError, ConnectionRefusedError)  # a datagram that did not go out counts as lost
 
 
@@ -85,6 +83,7 @@ class _UdpChannel(LockstepChannel):
         self._sock = socket.socket(family, socket.SOCK_DGRAM)
         self._busy = endpoint.option("poll", "block") == "busy"
         self._sock.setblocking(not self._busy)
+        self._policy = SpinPolicy()
         self._poller = select.poll()
         self._poller.register(self._sock, select.POLLIN)
         self._rcvtimeo = -1.0  # not set yet (the kernel default 0 means "no timeout")
@@ -127,15 +126,19 @@ class _UdpChannel(LockstepChannel):
         self._rcvtimeo = seconds
 
     def _busy_recv(self, until: float):
-        """Spin on the non-blocking socket for up to ``SPIN_SECONDS``, then wait in the kernel."""
+        """Spin on the non-blocking socket (``spin.SpinPolicy``), then wait in the kernel."""
         recvfrom_into, buf, clock = self._sock.recvfrom_into, self._buf, time.perf_counter
-        spin_until = min(until, clock() + SPIN_SECONDS)
+        long = self._policy.spin_long()
+        spin_until = min(until, clock() + (SPIN_SECONDS if long else SPIN_SHORT_SECONDS))
         while True:
             try:
-                return recvfrom_into(buf)
+                received = recvfrom_into(buf)
+                self._policy.ended(long, True)
+                return received
             except BlockingIOError:
                 if clock() >= spin_until:
                     break
+        self._policy.ended(long, False)
         while True:
             remaining = until - clock()
             if remaining <= 0:
