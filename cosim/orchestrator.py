@@ -130,8 +130,9 @@ class _Lockstep:
     One row buffer holds a tick's values in column order (plant outputs,
     trajectory, commands, diagnostics); the plant reads its outputs into it,
     the sensor frame is packed from it, the command frame unpacked into it,
-    the plant's commanded inputs set from it and the row appended from it, so
-    a tick allocates nothing but the two payloads.
+    the plant's commanded inputs set from it and the row appended from it: a
+    tick copies each value once or twice and allocates little beyond the two
+    payloads.
     """
 
     def __init__(self, scenario: Scenario, plant: FmuPlant, link: ControllerLink, realtime: bool):

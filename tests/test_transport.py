@@ -21,6 +21,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -313,6 +314,25 @@ def test_shm_in_one_process_and_a_bytes_like_payload():
             assert server.recv(TIMEOUT) == bytes([i]) * 100
             server.send(bytearray(b"r%d" % i))
             assert client.recv(TIMEOUT) == b"r%d" % i
+
+
+@pytest.mark.parametrize("kind", ["shm", "udp-busy"])
+def test_late_answers_reach_a_reader_that_stopped_spinning(kind):
+    """Each answer comes 20 ms late, long after any spin: the reader sleeps (futex, poll) and
+    still receives every one, and both sides keep taking turns."""
+    endpoint = endpoint_for(kind)
+    with listen(endpoint) as server, connect(endpoint) as client:
+        def answer_late():
+            for _ in range(5):
+                request = server.recv(TIMEOUT)
+                time.sleep(0.02)
+                server.send(request + b"!")
+        peer = threading.Thread(target=answer_late)
+        peer.start()
+        for i in range(5):
+            client.send(b"%d" % i)
+            assert client.recv(TIMEOUT) == b"%d!" % i
+        peer.join()
 
 
 # ----------------------------------------------------------------- turn-taking, closing, endpoints

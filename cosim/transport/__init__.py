@@ -11,9 +11,9 @@ endpoint               transport (module)
 ``zmq+tcp://H:P``      pyzmq DEALER/ROUTER over TCP (``zmq_channel``)
 ``zmq+ipc:///path``    pyzmq DEALER/ROUTER over a Unix socket (``zmq_channel``)
 ``udp://H:P``          UDP, sequence numbers and retransmission (``udp_channel``);
-                       ``?poll=busy`` spins on a non-blocking socket,
+                       ``?poll=busy`` spins on a non-blocking socket first,
                        ``?linger=S`` how long the listen side's close() answers resends
-``shm://NAME``         shared memory, two slots, busy-waiting (``shm_channel``);
+``shm://NAME``         shared memory, two slots, spin then futex (``shm_channel``);
                        ``?size=BYTES`` sets the slot capacity
 =====================  ====================================================
 """

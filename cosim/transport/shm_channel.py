@@ -62,13 +62,11 @@ import zlib
 from multiprocessing import resource_tracker
 from multiprocessing.shared_memory import SharedMemory
 
+from . import futex
 from .channel import CONNECT, LISTEN, LockstepChannel
 from .endpoint import Endpoint
-from . import futex
 from .errors import EndpointInUse, TransportError, TransportTimeout
 from .spin import SPIN_RANGE, SPIN_SHORT, Backoff, SpinPolicy
-
-SLEEP_SLICE = 1e-3
 
 MAGIC = int.from_bytes(b"COSIMSHM", "little")
 VERSION = 2
@@ -81,6 +79,7 @@ TSO_MACHINES = {"x86_64", "amd64", "i386", "i486", "i586", "i686", "x86"}
 CHECKED = platform.machine().lower() not in TSO_MACHINES  # weakly ordered CPU: verify CRCs
 ATTACH_RETRY = 1e-3
 CONSISTENCY_WAIT = 1.0  # seconds a published message may take to read back with a matching CRC
+SLEEP_SLICE = 1e-3  # longest futex sleep before the reader looks again (a lost wake-up costs this)
 _CREATED: set[str] = set()  # blocks created (and tracked) by this process
 
 
@@ -94,7 +93,8 @@ def block_size(capacity: int) -> int:
 
 
 class _Slot:
-    """One direction of the block: a 64-byte word area (seq, length, crc) and the payload area.
+    """One direction of the block: a 64-byte word area (seq, length, crc, sleeping) and the
+    payload area.
 
     ``read`` keeps the view of the last length it read: lockstep frames
     repeat their length, so a read is then one copy out of the block.
