@@ -56,10 +56,11 @@ from .endpoint import Endpoint
 from .errors import EndpointInUse, TransportError, TransportTimeout
 from .spin import SPIN_SECONDS, SPIN_SHORT_SECONDS, SpinPolicy
 
-HEADER = struct.Struct("<4sB3xIQ")
+HEADER = struct.Struct("<QIQ")  # magic, kind and reserved as one word; session; seq
 MAGIC = b"CSU1"
 REQUEST = 1
 REPLY = 2
+TAGS = {kind: int.from_bytes(MAGIC + bytes([kind, 0, 0, 0]), "little") for kind in (REQUEST, REPLY)}
 MAX_PAYLOAD = 65507 - HEADER.size  # the largest UDP/IPv4 payload less the header (a RoverPlant handshake is ~17 kB)
 RTO_INITIAL = 0.020
 RTO_MAX = 0.320
@@ -70,7 +71,7 @@ _LOST = (BlockingIOError, ConnectionRefusedError)  # a datagram that did not go 
 
 def pack(kind: int, session: int, seq: int, payload: bytes) -> bytes:
     """One datagram: header followed by the payload."""
-    return HEADER.pack(MAGIC, kind, session, seq) + payload
+    return HEADER.pack(TAGS[kind], session, seq) + payload
 
 
 class _UdpChannel(LockstepChannel):
@@ -89,13 +90,16 @@ class _UdpChannel(LockstepChannel):
         self._rcvtimeo = -1.0  # not set yet (the kernel default 0 means "no timeout")
         self._buf = bytearray(HEADER.size + MAX_PAYLOAD + 1)
         self._view = memoryview(self._buf)
+        # what a received datagram yields: (nbytes, address); the connect side, whose socket
+        # is connected, takes recv_into's nbytes alone (recvfrom_into costs ~1 us more)
+        self._receive = self._sock.recvfrom_into
 
     def _check_size(self, payload: bytes) -> None:
         if len(payload) > MAX_PAYLOAD:
             raise self._error(f"payload of {len(payload)} bytes exceeds the UDP limit of {MAX_PAYLOAD}")
 
     def _wait_datagram(self, until: float):
-        """``(nbytes, address)`` of the next datagram, or None once ``until`` has passed."""
+        """What ``_receive`` yields for the next datagram, or None once ``until`` has passed."""
         while True:
             try:
                 received = self._busy_recv(until) if self._busy else self._blocking_recv(until)
@@ -105,13 +109,14 @@ class _UdpChannel(LockstepChannel):
                 return received
 
     def _blocking_recv(self, until: float):
-        """One blocking recvfrom of at most ``TICK`` (SO_RCVTIMEO); None if nothing came."""
+        """One blocking receive of at most ``TICK`` (SO_RCVTIMEO); None if nothing came."""
         remaining = until - time.perf_counter()
         try:
             if remaining <= 0:
-                return self._sock.recvfrom_into(self._buf, 0, socket.MSG_DONTWAIT)
-            self._set_rcvtimeo(min(remaining, TICK))
-            return self._sock.recvfrom_into(self._buf)
+                return self._receive(self._buf, 0, socket.MSG_DONTWAIT)
+            if remaining < TICK or self._rcvtimeo != TICK:
+                self._set_rcvtimeo(min(remaining, TICK))
+            return self._receive(self._buf)
         except BlockingIOError:  # EAGAIN: SO_RCVTIMEO expired
             return None
 
@@ -127,12 +132,12 @@ class _UdpChannel(LockstepChannel):
 
     def _busy_recv(self, until: float):
         """Spin on the non-blocking socket (``spin.SpinPolicy``), then wait in the kernel."""
-        recvfrom_into, buf, clock = self._sock.recvfrom_into, self._buf, time.perf_counter
+        receive, buf, clock = self._receive, self._buf, time.perf_counter
         long = self._policy.spin_long()
         spin_until = min(until, clock() + (SPIN_SECONDS if long else SPIN_SHORT_SECONDS))
         while True:
             try:
-                received = recvfrom_into(buf)
+                received = receive(buf)
                 self._policy.ended(long, True)
                 return received
             except BlockingIOError:
@@ -145,7 +150,7 @@ class _UdpChannel(LockstepChannel):
                 return None
             if self._poller.poll(min(remaining, TICK) * 1e3):  # milliseconds, rounded up
                 try:
-                    return recvfrom_into(buf)
+                    return receive(buf)
                 except BlockingIOError:
                     continue
 
@@ -153,8 +158,8 @@ class _UdpChannel(LockstepChannel):
         """``(session, seq, payload)`` of a well-formed datagram of ``kind``, else None."""
         if nbytes < HEADER.size or nbytes > HEADER.size + MAX_PAYLOAD:
             return None
-        magic, got_kind, session, seq = HEADER.unpack_from(self._buf)
-        if magic != MAGIC or got_kind != kind:
+        tag, session, seq = HEADER.unpack_from(self._buf)
+        if tag != TAGS[kind]:
             return None
         return session, seq, bytes(self._view[HEADER.size:nbytes])
 
@@ -173,6 +178,7 @@ class UdpConnectChannel(_UdpChannel):
         self._request = b""
         self._rto = RTO_INITIAL
         self._resend_at = 0.0
+        self._receive = self._sock.recv_into
         try:
             self._sock.connect(self._address)
         except OSError as exc:
@@ -192,17 +198,18 @@ class UdpConnectChannel(_UdpChannel):
         self._begin_recv()
         deadline = time.perf_counter() + timeout
         while True:
-            if time.perf_counter() >= self._resend_at:
-                self._rto = min(2 * self._rto, RTO_MAX)
-                self._transmit()
-            received = self._wait_datagram(min(deadline, self._resend_at))
-            reply = self._reply(received[0]) if received else None
+            nbytes = self._wait_datagram(min(deadline, self._resend_at))
+            reply = self._reply(nbytes) if nbytes is not None else None
             if reply is not None:
                 self._received()
                 return reply
-            if time.perf_counter() >= deadline:
+            now = time.perf_counter()
+            if now >= deadline:
                 raise TransportTimeout(f"{self.endpoint}: no reply within {timeout:g} s "
                                        f"(request {self._seq}, retransmitted every <= {self._rto:g} s)")
+            if now >= self._resend_at:
+                self._rto = min(2 * self._rto, RTO_MAX)
+                self._transmit()
 
     def _transmit(self) -> None:
         self._resend_at = time.perf_counter() + self._rto
