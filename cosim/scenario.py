@@ -100,7 +100,8 @@ class BusConfig(_Strict):
 class OutputConfig(_Strict):
     dir: str | None = Field(None, description="output folder (default results/<name>-<controller>-<time>)")
     csv: bool = False
-    row_group_ticks: int = Field(1000, gt=0, description="ticks per Parquet row group")
+    row_group_ticks: int = Field(5000, gt=0, description="ticks per Parquet row group (each costs "
+                                 "~20 us per column to write: a RoverPlant row 4.4 us at 1000 ticks, 3.0 at 5000)")
 
 
 class Scenario(_Strict):
