@@ -190,9 +190,9 @@ class _Lockstep:
                 t2 = clock()
                 writer.append(tick, row)
                 last = tick
-                self.timer.record(t2 - t1, t1 - t0, compute_ns)
                 if self.realtime:
                     self._pace(wall_start, tick)
+                self.timer.record(t2 - t1, t1 - t0, compute_ns)
                 if progress and time.perf_counter() >= next_report:
                     next_report = time.perf_counter() + 0.5
                     self._report(tick)

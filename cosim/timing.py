@@ -52,7 +52,11 @@ class TickTimer:
         self.count = k + 1
 
     def rtf_total(self) -> float:
-        wall = (time.perf_counter_ns() - self._start_ns) * 1e-9
+        """Simulated time over the loop's wall time up to the end of the last recorded tick
+        (what follows the loop, closing files and the controller, does not count)."""
+        if not self.count:
+            return 0.0
+        wall = (self._tick_end_ns[self.count - 1] - self._start_ns) * 1e-9
         return self.count * self.dt / wall if wall > 0 else float("inf")
 
     def summary(self) -> dict:

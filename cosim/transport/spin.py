@@ -4,13 +4,16 @@ A waiter first checks its condition back to back (the answer of a lockstep
 peer on another core usually comes within microseconds, the next request
 within a plant step). How long it spins adapts (``SpinPolicy``): long
 (``SPIN_ITERATIONS`` checks of a shared-memory word, ~80 us, or
-``SPIN_SECONDS`` of UDP polling) while such spins end the wait; after one
-that did not, short (``SPIN_SHORT`` checks, ``SPIN_SHORT_SECONDS``), except
-every ``PROBE_EVERY``-th wait, which spins long to find out whether that
-would now succeed. A long spin that fails means the peer did not run in the
-meantime, typically because it shares this core (two spinning sides on a
-loaded 2-core machine): spinning on would only delay it, and a waiter the
-kernel wakes runs soon, whereas one that spins is the one preempted. After
+``SPIN_SECONDS`` of UDP polling) while such spins end the wait; after
+``LONG_FAILURES`` in a row that did not, short (``SPIN_SHORT`` checks,
+``SPIN_SHORT_SECONDS``), except every ``PROBE_EVERY``-th wait, which spins
+long to find out whether that would now succeed. Long spins that keep
+failing mean the peer does not run meanwhile, typically because it shares
+this core (two spinning sides on a loaded 2-core machine): spinning on would
+only delay it, and a waiter the kernel wakes runs soon, whereas one that
+spins is the one preempted. A single failure is more often a long wait of
+the peer's own (a row group written, a preemption), after which spinning
+still pays. After
 the spin the transports wait in the kernel (a futex, ``poll``); where they
 cannot, ``Backoff`` follows each failed check with ``time.sleep(0)``, which
 releases the GIL and enters the kernel, so another runnable task gets the
@@ -30,6 +33,7 @@ SPIN_SHORT = range(100)
 SPIN_SECONDS = 100e-6
 SPIN_SHORT_SECONDS = 5e-6
 PROBE_EVERY = 64
+LONG_FAILURES = 3
 IDLE_AFTER = 0.005
 IDLE_SLEEP = 50e-6
 
@@ -37,10 +41,10 @@ IDLE_SLEEP = 50e-6
 class SpinPolicy:
     """Whether one waiting side's next spin is long, learnt from how its spins ended."""
 
-    __slots__ = ("_long", "_waits")
+    __slots__ = ("_long", "_waits", "_failures")
 
     def __init__(self):
-        self._long, self._waits = True, 0
+        self._long, self._waits, self._failures = True, 0, 0
 
     def spin_long(self) -> bool:
         """Whether the wait starting now spins long."""
@@ -49,10 +53,13 @@ class SpinPolicy:
 
     def ended(self, long: bool, caught: bool) -> None:
         """A spin (long or short) ended; ``caught``: the condition came true during it."""
-        if not caught:
-            self._long = False
-        elif long:
-            self._long = True
+        if not long:
+            return
+        if caught:
+            self._long, self._failures = True, 0
+        else:
+            self._failures += 1
+            self._long = self._failures < LONG_FAILURES
 
 
 class Backoff:
