@@ -9,8 +9,8 @@ Datagram layout (little-endian, 20-byte header, then the payload unchanged)::
     offset 12 seq      uint64   request number 1, 2, 3, ...; a reply repeats it
 
 Payloads are at most ``MAX_PAYLOAD`` (65 487) bytes; larger raise
-TransportError. Datagrams with a wrong magic or kind, or longer than the
-header plus ``MAX_PAYLOAD``, are dropped.
+TransportError. Datagrams with a wrong magic or kind, nonzero reserved bytes,
+or longer than the header plus ``MAX_PAYLOAD``, are dropped.
 
 Connect side: numbers its requests; if no reply with the current sequence
 arrives within the retransmission timeout (``RTO_INITIAL`` = 20 ms, doubling
