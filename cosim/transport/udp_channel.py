@@ -61,6 +61,7 @@ MAGIC = b"CSU1"
 REQUEST = 1
 REPLY = 2
 TAGS = {kind: int.from_bytes(MAGIC + bytes([kind, 0, 0, 0]), "little") for kind in (REQUEST, REPLY)}
+REQUEST_TAG, REPLY_TAG = TAGS[REQUEST], TAGS[REPLY]
 MAX_PAYLOAD = 65507 - HEADER.size  # the largest UDP/IPv4 payload less the header (a RoverPlant handshake is ~17 kB)
 RTO_INITIAL = 0.020
 RTO_MAX = 0.320
@@ -94,9 +95,8 @@ class _UdpChannel(LockstepChannel):
         # is connected, takes recv_into's nbytes alone (recvfrom_into costs ~1 us more)
         self._receive = self._sock.recvfrom_into
 
-    def _check_size(self, payload: bytes) -> None:
-        if len(payload) > MAX_PAYLOAD:
-            raise self._error(f"payload of {len(payload)} bytes exceeds the UDP limit of {MAX_PAYLOAD}")
+    def _too_big(self, payload: bytes) -> TransportError:
+        return self._error(f"payload of {len(payload)} bytes exceeds the UDP limit of {MAX_PAYLOAD}")
 
     def _wait_datagram(self, until: float):
         """What ``_receive`` yields for the next datagram, or None once ``until`` has passed."""
@@ -154,12 +154,12 @@ class _UdpChannel(LockstepChannel):
                 except BlockingIOError:
                     continue
 
-    def _parse(self, nbytes: int, kind: int):
-        """``(session, seq, payload)`` of a well-formed datagram of ``kind``, else None."""
+    def _parse(self, nbytes: int, tag: int):
+        """``(session, seq, payload)`` of a well-formed datagram with ``tag``, else None."""
         if nbytes < HEADER.size or nbytes > HEADER.size + MAX_PAYLOAD:
             return None
-        tag, session, seq = HEADER.unpack_from(self._buf)
-        if tag != TAGS[kind]:
+        got_tag, session, seq = HEADER.unpack_from(self._buf)
+        if got_tag != tag:
             return None
         return session, seq, bytes(self._view[HEADER.size:nbytes])
 
@@ -187,9 +187,10 @@ class UdpConnectChannel(_UdpChannel):
 
     def send(self, payload: bytes) -> None:
         payload = self._begin_send(payload)
-        self._check_size(payload)
+        if len(payload) > MAX_PAYLOAD:
+            raise self._too_big(payload)
         self._seq += 1
-        self._request = pack(REQUEST, self._session, self._seq, payload)
+        self._request = HEADER.pack(REQUEST_TAG, self._session, self._seq) + payload
         self._rto = RTO_INITIAL
         self._transmit()
         self._sent()
@@ -221,7 +222,7 @@ class UdpConnectChannel(_UdpChannel):
             raise self._error(f"send failed: {exc}") from None
 
     def _reply(self, nbytes: int) -> bytes | None:
-        parsed = self._parse(nbytes, REPLY)
+        parsed = self._parse(nbytes, REPLY_TAG)
         if parsed is None or parsed[0] != self._session or parsed[1] != self._seq:
             return None
         return parsed[2]
@@ -261,7 +262,7 @@ class UdpListenChannel(_UdpChannel):
 
     def _request(self, nbytes: int, address) -> bytes | None:
         """The payload if this datagram is the next request; re-answer duplicates; drop the rest."""
-        parsed = self._parse(nbytes, REQUEST)
+        parsed = self._parse(nbytes, REQUEST_TAG)
         if parsed is None:
             return None
         session, seq, payload = parsed
@@ -276,8 +277,9 @@ class UdpListenChannel(_UdpChannel):
 
     def send(self, payload: bytes) -> None:
         payload = self._begin_send(payload)
-        self._check_size(payload)
-        self._reply_datagram = pack(REPLY, self._session, self._seq, payload)
+        if len(payload) > MAX_PAYLOAD:
+            raise self._too_big(payload)
+        self._reply_datagram = HEADER.pack(REPLY_TAG, self._session, self._seq) + payload
         self._transmit(self._reply_datagram, self._peer)
         self._replied_at = time.perf_counter()
         self._sent()
@@ -294,7 +296,7 @@ class UdpListenChannel(_UdpChannel):
                 received = self._wait_datagram(until)
                 if received is None:
                     return
-                parsed = self._parse(received[0], REQUEST)
+                parsed = self._parse(received[0], REQUEST_TAG)
                 if parsed and parsed[0] == self._session and parsed[1] == self._seq:
                     self._transmit(self._reply_datagram, received[1])
         except (OSError, TransportError):
