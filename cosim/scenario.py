@@ -142,12 +142,17 @@ class TrajectoryConfig(_Strict):
 class BusConfig(_Strict):
     transport: Literal["zmq", "zmq-ipc", "udp", "shm", "inproc"] = "zmq"
     timeout: float = Field(2.0, gt=0, description="s, abort when the controller is silent this long")
+    udp_poll: Literal["block", "busy"] = Field(
+        "block", description="how a UDP side waits for a datagram: 'block' sleeps in the kernel, "
+        "'busy' spins on a non-blocking socket (a lower round trip for a core per side); "
+        "block is the default because it degrades gracefully when the cores are shared")
 
 
 class OutputConfig(_Strict):
     dir: str | None = Field(None, description="output folder (default results/<name>-<controller>-<time>)")
     csv: bool = False
-    row_group_ticks: int = Field(1000, gt=0, description="ticks per Parquet row group")
+    row_group_ticks: int = Field(5000, gt=0, description="ticks per Parquet row group (each costs "
+                                 "~20 us per column to write: a RoverPlant row 4.4 us at 1000 ticks, 3.0 at 5000)")
 
 
 class Scenario(_Strict):

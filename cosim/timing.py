@@ -1,11 +1,21 @@
 """Wall-time accounting of a lockstep run.
 
-Per tick three durations are kept (nanoseconds): the plant step (set inputs,
-doStep, read outputs), the bus round trip less the controller's own compute
-time, and the controller compute time as the controller measured it. The
-summary gives p50 / p99 / max in microseconds for each, the total real-time
-factor (simulated time over the wall time of the tick loop, from ``start``)
-and a rolling one per simulated second.
+Per tick (nanoseconds):
+
+* ``plant``: setting the commanded inputs and ``doStep``;
+* ``bus``: the transport alone, the round trip from handing the encoded sensor
+  frame to the channel until the command frame is back, less the controller
+  side's time (``compute_ns`` in the command frame);
+* ``controller``: the controller side's time as it measured it: decoding the
+  sensor frame, the controller's step, filling the command frame's values;
+* ``orchestrator``: the rest of the tick's wall time (reading the plant
+  outputs, the reference trajectory, encoding and decoding frames, appending
+  the row, this accounting; with ``--realtime`` also the pacing sleep): the
+  tick's share of the loop's wall time less the three above.
+
+The summary gives p50 / p99 / max in microseconds for each, the total
+real-time factor (simulated time over the wall time of the tick loop, from
+``start``) and a rolling one per simulated second.
 """
 
 from __future__ import annotations
@@ -14,13 +24,15 @@ import time
 
 import numpy as np
 
-PARTS = ("plant", "bus", "controller")
+PARTS = ("plant", "bus", "controller", "orchestrator")
 
 
 class TickTimer:
     def __init__(self, n_ticks: int, dt: float):
         self.dt = dt
-        self._ns = np.zeros((n_ticks, len(PARTS)), dtype=np.int64)
+        self._plant_ns = np.zeros(n_ticks, dtype=np.int64)
+        self._round_trip_ns = np.zeros(n_ticks, dtype=np.int64)
+        self._controller_ns = np.zeros(n_ticks, dtype=np.int64)
         self._tick_end_ns = np.zeros(n_ticks, dtype=np.int64)
         self._start_ns = time.perf_counter_ns()
         self.count = 0
@@ -30,20 +42,32 @@ class TickTimer:
         self._start_ns = time.perf_counter_ns()
 
     def record(self, plant_ns: int, round_trip_ns: int, controller_ns: int) -> None:
-        """One tick's durations; the bus share is the round trip less the compute time."""
-        self._ns[self.count] = (plant_ns, max(round_trip_ns - controller_ns, 0), controller_ns)
-        self._tick_end_ns[self.count] = time.perf_counter_ns()
-        self.count += 1
+        """One tick's durations (the bus share, the round trip less the compute time, is taken
+        in ``summary``): element stores only, no conversion per tick."""
+        k = self.count
+        self._plant_ns[k] = plant_ns
+        self._round_trip_ns[k] = round_trip_ns
+        self._controller_ns[k] = controller_ns
+        self._tick_end_ns[k] = time.perf_counter_ns()
+        self.count = k + 1
 
     def rtf_total(self) -> float:
-        wall = (time.perf_counter_ns() - self._start_ns) * 1e-9
+        """Simulated time over the loop's wall time up to the end of the last recorded tick
+        (what follows the loop, closing files and the controller, does not count)."""
+        if not self.count:
+            return 0.0
+        wall = (self._tick_end_ns[self.count - 1] - self._start_ns) * 1e-9
         return self.count * self.dt / wall if wall > 0 else float("inf")
 
     def summary(self) -> dict:
-        done = self._ns[:self.count]
+        n = self.count
+        plant, round_trip = self._plant_ns[:n], self._round_trip_ns[:n]
+        bus = np.maximum(round_trip - self._controller_ns[:n], 0)
+        ticks = np.diff(self._tick_end_ns[:n], prepend=self._start_ns)
+        orchestrator = np.maximum(ticks - plant - round_trip, 0)
         out = {}
-        for i, part in enumerate(PARTS):
-            us = done[:, i] / 1e3
+        for part, ns in zip(PARTS, (plant, bus, self._controller_ns[:n], orchestrator)):
+            us = ns / 1e3
             out[part] = ({"p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
                           "max_us": float(us.max())} if self.count else {})
         out["rtf_total"] = self.rtf_total()

@@ -9,8 +9,8 @@ Datagram layout (little-endian, 20-byte header, then the payload unchanged)::
     offset 12 seq      uint64   request number 1, 2, 3, ...; a reply repeats it
 
 Payloads are at most ``MAX_PAYLOAD`` (65 487) bytes; larger raise
-TransportError. Datagrams with a wrong magic or kind, or longer than the
-header plus ``MAX_PAYLOAD``, are dropped.
+TransportError. Datagrams with a wrong magic or kind, nonzero reserved bytes,
+or longer than the header plus ``MAX_PAYLOAD``, are dropped.
 
 Connect side: numbers its requests; if no reply with the current sequence
 arrives within the retransmission timeout (``RTO_INITIAL`` = 20 ms, doubling
@@ -35,7 +35,10 @@ Polling: ``udp://HOST:PORT`` uses a blocking socket whose receive timeout
 (SO_RCVTIMEO) is ``TICK`` = 10 ms, or less near a deadline: one system call
 per datagram, the clock checked at least every tick (so a retransmission is
 due at most a tick late); ``udp://HOST:PORT?poll=busy`` spins on a
-non-blocking socket (see ``spin``).
+non-blocking socket, long or short as ``spin.SpinPolicy`` decides, then
+waits in the kernel (``poll``, at most a tick at a time) like the blocking
+mode (with spinning only, a loaded 2-core machine saw millisecond round
+trips).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from __future__ import annotations
 import errno
 import math
 import secrets
+import select
 import socket
 import struct
 import time
@@ -50,12 +54,14 @@ import time
 from .channel import CONNECT, LISTEN, LockstepChannel
 from .endpoint import Endpoint
 from .errors import EndpointInUse, TransportError, TransportTimeout
-from .spin import SPIN_RANGE, Backoff
+from .spin import SPIN_SECONDS, SPIN_SHORT_SECONDS, SpinPolicy
 
-HEADER = struct.Struct("<4sB3xIQ")
+HEADER = struct.Struct("<QIQ")  # magic, kind and reserved as one word; session; seq
 MAGIC = b"CSU1"
 REQUEST = 1
 REPLY = 2
+TAGS = {kind: int.from_bytes(MAGIC + bytes([kind, 0, 0, 0]), "little") for kind in (REQUEST, REPLY)}
+REQUEST_TAG, REPLY_TAG = TAGS[REQUEST], TAGS[REPLY]
 MAX_PAYLOAD = 65507 - HEADER.size  # the largest UDP/IPv4 payload less the header (a RoverPlant handshake is ~17 kB)
 RTO_INITIAL = 0.020
 RTO_MAX = 0.320
@@ -66,7 +72,7 @@ _LOST = (BlockingIOError, ConnectionRefusedError)  # a datagram that did not go 
 
 def pack(kind: int, session: int, seq: int, payload: bytes) -> bytes:
     """One datagram: header followed by the payload."""
-    return HEADER.pack(MAGIC, kind, session, seq) + payload
+    return HEADER.pack(TAGS[kind], session, seq) + payload
 
 
 class _UdpChannel(LockstepChannel):
@@ -79,16 +85,21 @@ class _UdpChannel(LockstepChannel):
         self._sock = socket.socket(family, socket.SOCK_DGRAM)
         self._busy = endpoint.option("poll", "block") == "busy"
         self._sock.setblocking(not self._busy)
+        self._policy = SpinPolicy()
+        self._poller = select.poll()
+        self._poller.register(self._sock, select.POLLIN)
         self._rcvtimeo = -1.0  # not set yet (the kernel default 0 means "no timeout")
         self._buf = bytearray(HEADER.size + MAX_PAYLOAD + 1)
         self._view = memoryview(self._buf)
+        # what a received datagram yields: (nbytes, address); the connect side, whose socket
+        # is connected, takes recv_into's nbytes alone (recvfrom_into costs ~1 us more)
+        self._receive = self._sock.recvfrom_into
 
-    def _check_size(self, payload: bytes) -> None:
-        if len(payload) > MAX_PAYLOAD:
-            raise self._error(f"payload of {len(payload)} bytes exceeds the UDP limit of {MAX_PAYLOAD}")
+    def _too_big(self, payload: bytes) -> TransportError:
+        return self._error(f"payload of {len(payload)} bytes exceeds the UDP limit of {MAX_PAYLOAD}")
 
     def _wait_datagram(self, until: float):
-        """``(nbytes, address)`` of the next datagram, or None once ``until`` has passed."""
+        """What ``_receive`` yields for the next datagram, or None once ``until`` has passed."""
         while True:
             try:
                 received = self._busy_recv(until) if self._busy else self._blocking_recv(until)
@@ -98,13 +109,14 @@ class _UdpChannel(LockstepChannel):
                 return received
 
     def _blocking_recv(self, until: float):
-        """One blocking recvfrom of at most ``TICK`` (SO_RCVTIMEO); None if nothing came."""
+        """One blocking receive of at most ``TICK`` (SO_RCVTIMEO); None if nothing came."""
         remaining = until - time.perf_counter()
         try:
             if remaining <= 0:
-                return self._sock.recvfrom_into(self._buf, 0, socket.MSG_DONTWAIT)
-            self._set_rcvtimeo(min(remaining, TICK))
-            return self._sock.recvfrom_into(self._buf)
+                return self._receive(self._buf, 0, socket.MSG_DONTWAIT)
+            if remaining < TICK or self._rcvtimeo != TICK:
+                self._set_rcvtimeo(min(remaining, TICK))
+            return self._receive(self._buf)
         except BlockingIOError:  # EAGAIN: SO_RCVTIMEO expired
             return None
 
@@ -119,26 +131,35 @@ class _UdpChannel(LockstepChannel):
         self._rcvtimeo = seconds
 
     def _busy_recv(self, until: float):
-        recvfrom_into, buf = self._sock.recvfrom_into, self._buf
-        for _ in SPIN_RANGE:
-            try:
-                return recvfrom_into(buf)
-            except BlockingIOError:
-                pass
-        backoff = Backoff(until)
+        """Spin on the non-blocking socket (``spin.SpinPolicy``), then wait in the kernel."""
+        receive, buf, clock = self._receive, self._buf, time.perf_counter
+        long = self._policy.spin_long()
+        spin_until = min(until, clock() + (SPIN_SECONDS if long else SPIN_SHORT_SECONDS))
         while True:
             try:
-                return recvfrom_into(buf)
+                received = receive(buf)
+                self._policy.ended(long, True)
+                return received
             except BlockingIOError:
-                if not backoff.pause():
-                    return None
+                if clock() >= spin_until:
+                    break
+        self._policy.ended(long, False)
+        while True:
+            remaining = until - clock()
+            if remaining <= 0:
+                return None
+            if self._poller.poll(min(remaining, TICK) * 1e3):  # milliseconds, rounded up
+                try:
+                    return receive(buf)
+                except BlockingIOError:
+                    continue
 
-    def _parse(self, nbytes: int, kind: int):
-        """``(session, seq, payload)`` of a well-formed datagram of ``kind``, else None."""
+    def _parse(self, nbytes: int, tag: int):
+        """``(session, seq, payload)`` of a well-formed datagram with ``tag``, else None."""
         if nbytes < HEADER.size or nbytes > HEADER.size + MAX_PAYLOAD:
             return None
-        magic, got_kind, session, seq = HEADER.unpack_from(self._buf)
-        if magic != MAGIC or got_kind != kind:
+        got_tag, session, seq = HEADER.unpack_from(self._buf)
+        if got_tag != tag:
             return None
         return session, seq, bytes(self._view[HEADER.size:nbytes])
 
@@ -157,6 +178,7 @@ class UdpConnectChannel(_UdpChannel):
         self._request = b""
         self._rto = RTO_INITIAL
         self._resend_at = 0.0
+        self._receive = self._sock.recv_into
         try:
             self._sock.connect(self._address)
         except OSError as exc:
@@ -165,9 +187,10 @@ class UdpConnectChannel(_UdpChannel):
 
     def send(self, payload: bytes) -> None:
         payload = self._begin_send(payload)
-        self._check_size(payload)
+        if len(payload) > MAX_PAYLOAD:
+            raise self._too_big(payload)
         self._seq += 1
-        self._request = pack(REQUEST, self._session, self._seq, payload)
+        self._request = HEADER.pack(REQUEST_TAG, self._session, self._seq) + payload
         self._rto = RTO_INITIAL
         self._transmit()
         self._sent()
@@ -176,17 +199,18 @@ class UdpConnectChannel(_UdpChannel):
         self._begin_recv()
         deadline = time.perf_counter() + timeout
         while True:
-            if time.perf_counter() >= self._resend_at:
-                self._rto = min(2 * self._rto, RTO_MAX)
-                self._transmit()
-            received = self._wait_datagram(min(deadline, self._resend_at))
-            reply = self._reply(received[0]) if received else None
+            nbytes = self._wait_datagram(min(deadline, self._resend_at))
+            reply = self._reply(nbytes) if nbytes is not None else None
             if reply is not None:
                 self._received()
                 return reply
-            if time.perf_counter() >= deadline:
+            now = time.perf_counter()
+            if now >= deadline:
                 raise TransportTimeout(f"{self.endpoint}: no reply within {timeout:g} s "
                                        f"(request {self._seq}, retransmitted every <= {self._rto:g} s)")
+            if now >= self._resend_at:
+                self._rto = min(2 * self._rto, RTO_MAX)
+                self._transmit()
 
     def _transmit(self) -> None:
         self._resend_at = time.perf_counter() + self._rto
@@ -198,7 +222,7 @@ class UdpConnectChannel(_UdpChannel):
             raise self._error(f"send failed: {exc}") from None
 
     def _reply(self, nbytes: int) -> bytes | None:
-        parsed = self._parse(nbytes, REPLY)
+        parsed = self._parse(nbytes, REPLY_TAG)
         if parsed is None or parsed[0] != self._session or parsed[1] != self._seq:
             return None
         return parsed[2]
@@ -238,7 +262,7 @@ class UdpListenChannel(_UdpChannel):
 
     def _request(self, nbytes: int, address) -> bytes | None:
         """The payload if this datagram is the next request; re-answer duplicates; drop the rest."""
-        parsed = self._parse(nbytes, REQUEST)
+        parsed = self._parse(nbytes, REQUEST_TAG)
         if parsed is None:
             return None
         session, seq, payload = parsed
@@ -253,8 +277,9 @@ class UdpListenChannel(_UdpChannel):
 
     def send(self, payload: bytes) -> None:
         payload = self._begin_send(payload)
-        self._check_size(payload)
-        self._reply_datagram = pack(REPLY, self._session, self._seq, payload)
+        if len(payload) > MAX_PAYLOAD:
+            raise self._too_big(payload)
+        self._reply_datagram = HEADER.pack(REPLY_TAG, self._session, self._seq) + payload
         self._transmit(self._reply_datagram, self._peer)
         self._replied_at = time.perf_counter()
         self._sent()
@@ -271,7 +296,7 @@ class UdpListenChannel(_UdpChannel):
                 received = self._wait_datagram(until)
                 if received is None:
                     return
-                parsed = self._parse(received[0], REQUEST)
+                parsed = self._parse(received[0], REQUEST_TAG)
                 if parsed and parsed[0] == self._session and parsed[1] == self._seq:
                     self._transmit(self._reply_datagram, received[1])
         except (OSError, TransportError):
