@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from cosim.trajectory import (DERIVATIVES, ReferenceTrajectory, TrajectoryStep,
                               trajectory_signals)
