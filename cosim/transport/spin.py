@@ -3,7 +3,7 @@
 A waiter first checks its condition back to back (the answer of a lockstep
 peer on another core usually comes within microseconds, the next request
 within a plant step). How long it spins adapts (``SpinPolicy``): long
-(``SPIN_ITERATIONS`` checks of a shared-memory word, ~80 us, or
+(``SPIN_ITERATIONS`` checks of a shared-memory word, ~1 ms, or
 ``SPIN_SECONDS`` of UDP polling) while such spins end the wait; after
 ``LONG_FAILURES`` in a row that did not, short (``SPIN_SHORT`` checks,
 ``SPIN_SHORT_SECONDS``), except every ``PROBE_EVERY``-th wait, which spins
@@ -27,10 +27,14 @@ from __future__ import annotations
 
 import time
 
-SPIN_ITERATIONS = 2000
+SPIN_ITERATIONS = 25000
+"""~1 ms of checks: long enough to catch a model-based controller's reply (ATC2 takes ~0.3
+ms), whose wake-up from a kernel sleep costs 30-75 us on these VMs. Measured on the
+nominal scenario with ATC2 over shm (30 s): an ~80 us spin gave bus 75 us, controller
+347 us, plant 36 us per tick (rtf 1.8); a ~0.6 ms spin 8.6, 307 and 28 us (rtf 2.4)."""
 SPIN_RANGE = range(SPIN_ITERATIONS)
 SPIN_SHORT = range(100)
-SPIN_SECONDS = 100e-6
+SPIN_SECONDS = 1e-3
 SPIN_SHORT_SECONDS = 5e-6
 PROBE_EVERY = 64
 LONG_FAILURES = 3
