@@ -7,7 +7,7 @@ the controller side's time; ``cosim.timing``) is read from its ``run.json``, the
 ping-pong floor between two Python processes (``bench_transport_floor``:
 pyzmq REQ/REP, plain UDP sockets blocking or busy-polled, two shared-memory
 counters) with the run's own frame sizes (``run.json`` ``frame_bytes``; the
-rover's are 992 bytes up, 64 down). UDP runs twice, with ``bus.udp_poll``
+rover's are 1088 bytes up, 64 down with the openloop controller). UDP runs twice, with ``bus.udp_poll``
 block and busy, each beside its own floor (``udp`` selects both). Reported:
 floor and bus medians and p99 (us), their ratio (the issue's bar: <= 1.5),
 plant step, controller-side and orchestrator medians (``cosim.timing``: the

@@ -1,7 +1,7 @@
 """Round-trip floor of each transport, raw and through cosim.transport's channels.
 
 Two Python processes ping-pong a request and a reply payload (by default of
-the RoverPlant lockstep frames' sizes, 992 and 64 bytes): this process is the
+the RoverPlant lockstep frames' sizes with the openloop controller, 1088 and 64 bytes): this process is the
 client and times each send + receive; the server (it copies each request out
 and sends the reply) is this script started again with ``--serve``. "raw" is the least a transport can do from
 Python (pyzmq REQ/REP; plain UDP sockets, blocking or busy-polled; two spinning
@@ -44,7 +44,7 @@ sys.path.insert(0, str(ROOT))
 
 from cosim.transport import connect, free_endpoint, listen  # noqa: E402
 
-REQUEST_BYTES, REPLY_BYTES = 992, 64  # the RoverPlant sensor and command frames
+REQUEST_BYTES, REPLY_BYTES = 1088, 64  # the RoverPlant sensor and command frames (120 outputs)
 WARMUP = 1000
 # transport name -> (raw case, channel case, endpoint kind)
 TRANSPORTS = {
