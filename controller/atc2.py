@@ -34,6 +34,7 @@ from .allocation import Allocation
 from .allocation_matrix import allocation_matrix
 from .base import Controller
 from .derivative_filter import DerivativeFilter
+from .drive_force_observer import DEFAULT_OMEGA, DriveForceObserver
 from . import kinematics
 from .normal_force_estimate import estimate_normal_forces
 from .registry import register
@@ -49,7 +50,9 @@ SENSORS = tuple(
     + [Signal(f"delta[{i}]", "rad") for i in WHEELS] + [Signal(f"delta_dot[{i}]", "rad/s") for i in WHEELS]
     + [Signal(f"omega[{i}]", "rad/s") for i in WHEELS]
     + [Signal("ref.v_x", "m/s"), Signal("ref.v_y", "m/s"), Signal("ref.w_z", "rad/s"),
-       Signal("ref.v_x.d1", "m/s2"), Signal("ref.v_y.d1", "m/s2"), Signal("ref.w_z.d1", "rad/s2")])
+       Signal("ref.v_x.d1", "m/s2"), Signal("ref.v_y.d1", "m/s2"), Signal("ref.w_z.d1", "rad/s2")]
+    + [Signal(f"T_drive[{i}]", "N.m", "applied drive torque (input of the drive-force observer)")
+       for i in WHEELS])
 COMMANDS = tuple([Signal(f"T_drive_cmd[{i}]", "N.m") for i in WHEELS]
                  + [Signal(f"T_steer_cmd[{i}]", "N.m") for i in WHEELS])
 _AXES = (("F_x", "N"), ("F_y", "N"), ("T_z", "N.m"))
@@ -68,6 +71,8 @@ def _diagnostic_signals() -> tuple[Signal, ...]:
     out += [Signal(f"atc2.integrator_held.{axis}", "1", "anti-windup holds the integrator")
             for axis, _ in _AXES]
     out += [Signal("atc2.optimizer_failed", "1", "(4.47) failed at this tick; the last good rho kept")]
+    out += [Signal(f"atc2.F_x_bias.{i}", "N", "drive-force observer: real less modelled F_c,x (0 when off)")
+            for i in WHEELS]
     return tuple(out)
 
 
@@ -84,7 +89,9 @@ class Atc2Controller(Controller):
     def reset(self, params: Mapping[str, Any], dt: float) -> None:
         """Parameters (all optional): ``optimize`` (bool, rho = 0 when false), ``update_every``
         (ticks), ``rho_tau`` (s), ``solver`` ("closed-form" or "scipy", for (4.47)), ``k_r0``, ``k_rI`` (3,), ``windup_threshold`` (N, N, N m),
-        ``force_filter_omega`` and ``velocity_filter_omega`` (rad/s, Section 4.5/4.6 filters)."""
+        ``force_filter_omega`` and ``velocity_filter_omega`` (rad/s, Section 4.5/4.6 filters),
+        ``drive_force_observer`` (bool, default false: the dissertation's ATC2; true corrects the
+        modelled longitudinal forces by ``drive_force_observer``) and ``observer_omega`` (rad/s)."""
         self.dt = dt
         self.rover = RoverLevelController(params.get("k_r0", K_R0), params.get("k_rI", K_RI),
                                           windup_threshold=params.get("windup_threshold", WINDUP_THRESHOLD))
@@ -94,17 +101,23 @@ class Atc2Controller(Controller):
         self.wheels = WheelLevelController()
         self.force_filter = DerivativeFilter(float(params.get("force_filter_omega", 50.0)), dt)
         self.velocity_filter = DerivativeFilter(float(params.get("velocity_filter_omega", 50.0)), dt)
+        self.observer = (DriveForceObserver(dt, float(params.get("observer_omega", DEFAULT_OMEGA)))
+                         if bool(params.get("drive_force_observer", False)) else None)
+        self._bias = None
         self._u_tilde = None
         self._diagnostics = np.zeros(len(DIAGNOSTICS))
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
         v_r, w_r, rpy, q_b, qd_b = u[0:3], u[3:6], u[6:9], u[9:12], u[12:15]
         delta, delta_dot, omega = u[15:21], u[21:27], u[27:33]
-        y_ref, dy_ref = u[33:36], u[36:39]
+        y_ref, dy_ref, T_applied = u[33:36], u[36:39], u[39:45]
         kin = kinematics.at(q_b)
         F_N = estimate_normal_forces(rpy, q_b)                                   # (3.76)
         v_c = kin.contact_velocities(np.concatenate([v_r, w_r, qd_b]))           # (3.5)
         states = np.column_stack([omega, delta, delta_dot])
+        if self.observer is not None:
+            F_model = wheel_ground_model.contact_forces(omega, delta, v_c, F_N)[:, 0]   # (3.89)
+            self._bias = self.observer.step(omega, T_applied, F_model)              # (3.27)
         windup = self._windup_delta(states, v_c, F_N, q_b)
         y = np.array([v_r[0], v_r[1], w_r[2]])
         u_tilde = self.rover.step(y, y_ref, dy_ref, np.concatenate([v_r, w_r, rpy]), q_b, F_N,
@@ -112,7 +125,7 @@ class Atc2Controller(Controller):
         F_T = self.allocation.step(u_tilde, q_b, F_N, tick)                      # (4.45)
         f, df, ddf = self.force_filter.step(F_T.reshape(6, 2))                   # Section 4.5
         vc, dvc, ddvc = self.velocity_filter.step(v_c)                          # Section 4.6
-        T_drive, T_steer = self.wheels.step(f, df, ddf, states, vc, dvc, ddvc, F_N, self.dt)
+        T_drive, T_steer = self.wheels.step(f, df, ddf, states, vc, dvc, ddvc, F_N, self.dt, self._bias)
         self._u_tilde = u_tilde
         self._record(F_N)
         return np.concatenate([T_drive, T_steer])
@@ -121,7 +134,7 @@ class Atc2Controller(Controller):
         """u~* of the last tick less the rover forces the wheels achieve now (4.13)."""
         if self._u_tilde is None:
             return None
-        achieved = wheel_ground_model.output(states, v_c, F_N).reshape(-1)       # (4.48)
+        achieved = wheel_ground_model.output(states, v_c, F_N, bias=self._bias).reshape(-1)  # (4.48)
         return self._u_tilde - allocation_matrix(q_b) @ achieved                 # (4.13)
 
     def _record(self, F_N: np.ndarray) -> None:
@@ -129,7 +142,8 @@ class Atc2Controller(Controller):
         self._diagnostics = np.concatenate(
             [np.concatenate([self.rover.terms[name] for name in TERM_NAMES]), d.F_ls, d.F_T, d.rho,
              d.zeta, F_N, [d.rank, d.condition_number, d.residual],
-             self.rover.integrator_held.astype(float), [float(d.optimizer_failed)]])
+             self.rover.integrator_held.astype(float), [float(d.optimizer_failed)],
+             self._bias if self._bias is not None else np.zeros(6)])
 
     def diagnostic_values(self) -> np.ndarray:
         return self._diagnostics.copy()

@@ -84,18 +84,22 @@ def contact_frame_velocity(delta: np.ndarray, v_c: np.ndarray) -> np.ndarray:
 
 
 def contact_forces(omega: np.ndarray, delta: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,
-                   p: WheelGroundParameters = DEFAULT_PARAMETERS) -> np.ndarray:
-    """[F_ci,x, F_ci,y] (n, 2) in the contact frame (3.84)-(3.86), (3.89), (3.90)."""
+                   p: WheelGroundParameters = DEFAULT_PARAMETERS, bias: np.ndarray | None = None) -> np.ndarray:
+    """[F_ci,x, F_ci,y] (n, 2) in the contact frame (3.84)-(3.86), (3.89), (3.90); ``bias`` (n,),
+    N, a longitudinal force added to (3.89) (``drive_force_observer``), held constant."""
     v = contact_frame_velocity(delta, v_c)
     v[:, 0] = omega * p.r - v[:, 0]                                         # slip (3.84)
-    return (F_N[:, None] * np.array([p.mu_x, -p.mu_y])) * np.tanh(v * np.array([p.k_vx, p.k_vy]))  # (3.85), (3.86)
+    F = (F_N[:, None] * np.array([p.mu_x, -p.mu_y])) * np.tanh(v * np.array([p.k_vx, p.k_vy]))  # (3.85), (3.86)
+    if bias is not None:
+        F[:, 0] += bias
+    return F
 
 
 def output(x: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,
-           p: WheelGroundParameters = DEFAULT_PARAMETERS) -> np.ndarray:
+           p: WheelGroundParameters = DEFAULT_PARAMETERS, bias: np.ndarray | None = None) -> np.ndarray:
     """y (n, 2) of (4.48): the contact forces rotated into s_i, ^siR_ci = (^ciR_si)^T; x (n, >= 2)
     needs only its first two columns, omega and delta."""
-    F_c = contact_forces(x[:, 0], x[:, 1], v_c, F_N, p)
+    F_c = contact_forces(x[:, 0], x[:, 1], v_c, F_N, p, bias)
     c, s = np.cos(x[:, 1]), np.sin(x[:, 1])
     y = np.empty_like(F_c)
     y[:, 0] = c * F_c[:, 0] - s * F_c[:, 1]
@@ -104,9 +108,9 @@ def output(x: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,
 
 
 def dynamics(x: np.ndarray, u: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,
-             p: WheelGroundParameters = DEFAULT_PARAMETERS) -> np.ndarray:
+             p: WheelGroundParameters = DEFAULT_PARAMETERS, bias: np.ndarray | None = None) -> np.ndarray:
     """x_dot (n, 4) of the extended wheel-ground dynamics (4.50)."""
-    F_cx = contact_forces(x[:, 0], x[:, 1], v_c, F_N, p)[:, 0]
+    F_cx = contact_forces(x[:, 0], x[:, 1], v_c, F_N, p, bias)[:, 0]
     return np.stack([(x[:, 3] - p.r * F_cx) / p.I_y,   # omega_dot
                      x[:, 2],                           # delta_dot
                      u[:, 1] / p.I_z,                   # delta_ddot
@@ -129,9 +133,11 @@ _TURN = np.array([-1.0, 1.0])
 
 
 def linearization(x: np.ndarray, v_c: np.ndarray, dv_c: np.ndarray, ddv_c: np.ndarray,
-                  F_N: np.ndarray, p: WheelGroundParameters = DEFAULT_PARAMETERS):
+                  F_N: np.ndarray, p: WheelGroundParameters = DEFAULT_PARAMETERS,
+                  bias: np.ndarray | None = None):
     """(y (n, 2), y_dot (n, 2), w (n, 2), V (n, 2, 2)) with y_ddot = w + V u (4.48), (4.51)-(4.53),
-    by the structured derivation of the module docstring (the results are views of one array)."""
+    by the structured derivation of the module docstring (the results are views of one array);
+    ``bias`` as in ``contact_forces`` (constant: it enters F_c, not its derivatives)."""
     n = len(x)
     omega, delta, delta_dot, T_omega = x[:, 0], x[:, 1], x[:, 2], x[:, 3]
     c, s = np.cos(delta), np.sin(delta)
@@ -150,6 +156,8 @@ def linearization(x: np.ndarray, v_c: np.ndarray, dv_c: np.ndarray, ddv_c: np.nd
     slip[:, 0] += omega * p.r
     tanh = np.tanh(k * slip)
     F = m * tanh                                           # (3.89), (3.90)
+    if bias is not None:
+        F[:, 0] += bias
     m_sech2 = m * (1.0 - tanh * tanh)
     d_slip = dv * _TURN
     d_slip[:, 0] += (T_omega - p.r * F[:, 0]) * (p.r / p.I_y)     # omega' r (4.50)
@@ -170,7 +178,7 @@ def linearization(x: np.ndarray, v_c: np.ndarray, dv_c: np.ndarray, ddv_c: np.nd
 
 def output_ddot(x: np.ndarray, u: np.ndarray, v_c: np.ndarray, dv_c: np.ndarray,
                 ddv_c: np.ndarray, F_N: np.ndarray,
-                p: WheelGroundParameters = DEFAULT_PARAMETERS) -> np.ndarray:
+                p: WheelGroundParameters = DEFAULT_PARAMETERS, bias: np.ndarray | None = None) -> np.ndarray:
     """y_ddot (n, 2) = w + V u of (4.52), (4.53)."""
-    _, _, w, V = linearization(x, v_c, dv_c, ddv_c, F_N, p)
+    _, _, w, V = linearization(x, v_c, dv_c, ddv_c, F_N, p, bias)
     return w + np.einsum("nij,nj->ni", V, u)

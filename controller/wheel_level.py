@@ -105,7 +105,8 @@ class WheelLevelController:
     its two derivatives (n, 2) in the s-frames (N, N/s, N/s^2); measured ``states`` (n, 3) =
     [omega, delta, delta_dot] (a fourth column is ignored: the drive torque is the controller's
     own integrator state); contact-point velocity and derivatives (n, 3) in the s-frames;
-    normal forces (n,); step dt (s). Returns (T_drive (n,), T_steer (n,)) in N m. The drive
+    normal forces (n,); step dt (s); ``bias`` (n,) N, the drive-force observer's correction of
+    the modelled longitudinal force (``wheel_ground_model.contact_forces``), None for none. Returns (T_drive (n,), T_steer (n,)) in N m. The drive
     torque T_omega is the controller's integrator state (4.57): the model terms use its value
     at the start of the tick, and the returned command is the integrator after the tick's
     Euler step, T_(k+1) = T_k + dt u*_1, the torque held until the next tick.
@@ -125,12 +126,12 @@ class WheelLevelController:
         self.T_drive = np.zeros(self.n) if T_drive is None else np.array(T_drive, dtype=float)
         self.diagnostics: WheelLevelDiagnostics | None = None
 
-    def step(self, y_ref, dy_ref, ddy_ref, states, v_c, dv_c, ddv_c, F_N, dt):
+    def step(self, y_ref, dy_ref, ddy_ref, states, v_c, dv_c, ddv_c, F_N, dt, bias=None):
         states = np.asarray(states, dtype=float)
         x = np.column_stack([states[:, :3], self.T_drive])
         y, y_dot, w, V = linearization(x, np.asarray(v_c, dtype=float), np.asarray(dv_c, dtype=float),
                                        np.asarray(ddv_c, dtype=float), np.asarray(F_N, dtype=float),
-                                       self.params)
+                                       self.params, bias)
         u, sigma_min = control_law(y_ref, dy_ref, ddy_ref, y, y_dot, w, V, self.k_0, self.k_1,
                                    **self._damped)
         self.T_drive = np.clip(self.T_drive + dt * u[:, 0],       # (4.57), anti-windup:

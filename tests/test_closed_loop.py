@@ -88,16 +88,16 @@ def test_same_seed_same_results_other_seed_other_terrain(tmp_path):
 
 @pytest.fixture(scope="module")
 def terra_runs(tmp_path_factory):
-    """scenarios/nominal_terra.toml (the nominal scenario on TerRA soil, 200 s) with ICR and
-    with ATC2, each controller in its own process over shm."""
+    """scenarios/nominal_terra.toml (the nominal scenario on TerRA soil, 200 s) with ICR, with
+    ATC2 and with ATC2 and its drive-force observer, each controller in its own process over shm."""
     from fmus.build import build_fmu
     out = tmp_path_factory.mktemp("terra")
     runs = {}
-    for name in ("icr", "atc2"):
+    for name, params in (("icr", "{}"), ("atc2", "{}"), ("atc2-observer", "{drive_force_observer=true}")):
+        controller = name.split("-")[0]
         scenario = load_scenario(REPO / "scenarios" / "nominal_terra.toml",
-                                 [f'controller.name="{name}"', "controller.params={}"])
-        outcome = run_scenario(scenario, build_fmu("RoverPlant"), out / name, transport="shm")
-        runs[name] = outcome
+                                 [f'controller.name="{controller}"', f"controller.params={params}"])
+        runs[name] = run_scenario(scenario, build_fmu("RoverPlant"), out / name, transport="shm")
     return runs
 
 
@@ -107,8 +107,8 @@ def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
     1 mm/s RMS, measured 0.31 mm/s; integrator share in x measured 42 %). ATC2 tracks the
     level and kink part (10-60 s: v_x error below 2 mm/s RMS, measured 0.97 mm/s, with its
     integrator carrying the TerRA resistance that its synthesis model lacks); from about 62 s
-    a lateral oscillation grows (see the closing note of issue 6), so no bound is asserted
-    on its slope window."""
+    a lateral oscillation grows (the modelled longitudinal forces are a quarter of the real
+    ones; see the next test), so no bound is asserted on its slope window."""
     for name, outcome in terra_runs.items():
         assert outcome.status == "completed", (name, outcome.reason)
         assert outcome.last_tick == 199_999
@@ -116,3 +116,14 @@ def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
     assert icr["v_x.err_rms"] < 1e-3 and icr["integrator_share.x"] > 0.3
     atc2 = compute_metrics(terra_runs["atc2"].out_dir, (10.0, 60.0))["segments"]["window"]
     assert atc2["v_x.err_rms"] < 2e-3
+
+
+def test_drive_force_observer_keeps_atc2_stable_on_terra(terra_runs):
+    """ATC2 with ``drive_force_observer`` on the same TerRA run: the wheel level regulates the
+    real longitudinal forces (the bias reaches 36 N on a rear wheel), the lateral oscillation
+    does not appear, and on the slope (90-200 s) v_x and v_y errors stay below 1 mm/s RMS
+    (measured 0.39 and 0.41 mm/s; without the observer 31 and 49 mm/s) with integrator shares
+    in x and y below 5 % (measured 1.2 % and 1.4 %, as on the synthesis soil, Figure 5.4a)."""
+    window = compute_metrics(terra_runs["atc2-observer"].out_dir, (90.0, 200.0))["segments"]["window"]
+    assert window["v_x.err_rms"] < 1e-3 and window["v_y.err_rms"] < 1e-3
+    assert window["integrator_share.x"] < 0.05 and window["integrator_share.y"] < 0.05

@@ -87,6 +87,31 @@ def test_derivatives_match_finite_differences_along_a_trajectory(x0, t0):
     assert np.max(np.abs(y_dot_lin - y_dot)) < 1e-12 * np.max(np.abs(y_dot))  # other cse, rounding
 
 
+def test_derivatives_with_a_longitudinal_force_bias_match_finite_differences():
+    """The drive-force observer's model: a constant bias (-40 ... +30 N) added to (3.89). y_dot
+    and y_ddot of ``linearization`` against five-point differences of a simulation of the
+    biased (4.50), as above (1e-7 relative); a bias of 0 gives the unbiased terms exactly."""
+    bias = np.linspace(-40.0, 30.0, N)
+    h, t0 = 1e-3, 2.0
+    times = t0 + h * np.arange(-2, 3)
+    rhs = lambda t, z: m.dynamics(z.reshape(N, 4), inputs(t), velocity(t), F_N, bias=bias).ravel()
+    sol = solve_ivp(rhs, (0.0, times[-1]), X0.ravel(), method="DOP853", rtol=1e-13, atol=1e-13,
+                    t_eval=times)
+    X = sol.y.T.reshape(len(times), N, 4)
+    Y = np.array([m.output(X[j], velocity(times[j]), F_N, bias=bias) for j in range(5)])
+    fd1 = (Y[0] - 8 * Y[1] + 8 * Y[3] - Y[4]) / (12 * h)
+    fd2 = (-Y[0] + 16 * Y[1] - 30 * Y[2] + 16 * Y[3] - Y[4]) / (12 * h * h)
+    x = X[2]
+    y, y_dot, _, _ = m.linearization(x, velocity(t0), velocity(t0, 1), velocity(t0, 2), F_N, bias=bias)
+    y_ddot = m.output_ddot(x, inputs(t0), velocity(t0), velocity(t0, 1), velocity(t0, 2), F_N, bias=bias)
+    assert np.max(np.abs(y - Y[2])) < 1e-12 * np.max(np.abs(y))
+    assert np.max(np.abs(y_dot - fd1)) < 1e-7 * np.max(np.abs(fd1))
+    assert np.max(np.abs(y_ddot - fd2)) < 1e-7 * np.max(np.abs(fd2))
+    plain = m.linearization(x, velocity(t0), velocity(t0, 1), velocity(t0, 2), F_N)
+    zero = m.linearization(x, velocity(t0), velocity(t0, 1), velocity(t0, 2), F_N, bias=np.zeros(N))
+    assert all(np.array_equal(a, b) for a, b in zip(plain, zero))
+
+
 def random_point(n=200):
     x = np.column_stack([RNG.uniform(-3, 3, n), RNG.uniform(-np.pi, np.pi, n),
                          RNG.uniform(-0.3, 0.3, n), RNG.uniform(-20, 20, n)])
