@@ -36,6 +36,7 @@ VIRTUAL_ROWS = np.array([0, 1, 5])  # F_x, F_y, T_z of [F_r; T_r] (4.11)
 TANGENTIAL_COLUMNS = np.array([3 * i + k for i in range(N_WHEELS) for k in (0, 1)])
 """Columns of the stacked s-frame forces [F_1x, F_1y, F_1z, F_2x, ...] that are tangential."""
 _SELECTION = np.ix_(VIRTUAL_ROWS, TANGENTIAL_COLUMNS)
+_SVD_EPS = N_TANGENTIAL * np.finfo(float).eps   # numpy's matrix_rank tolerance per unit s_max
 
 
 def allocation_matrix(q_b: np.ndarray) -> np.ndarray:
@@ -54,7 +55,7 @@ class Decomposition:
     @property
     def rank_tolerance(self) -> float:
         """numpy's default: s_max * max(m, n) * eps (``numpy.linalg.matrix_rank``)."""
-        return float(self.s[0]) * N_TANGENTIAL * np.finfo(float).eps
+        return float(self.s[0]) * _SVD_EPS
 
     @property
     def rank(self) -> int:
@@ -80,23 +81,20 @@ class Decomposition:
         return self.Vt[N_VIRTUAL:].T
 
 
+GRAM_RANK_TOLERANCE = 1e-6
+"""Relative to s_max: the Gram route resolves singular values down to about sqrt(eps) s_max,
+so below this a singular value counts as lost (``Decomposition.rank_tolerance`` is the SVD's)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class RowSpace:
-    """G_a (3, 12) with the singular values from its Gram matrix, s = sqrt(eig(G_a G_a^T))."""
+    """G_a (3, 12) with the singular values from its Gram matrix, s = sqrt(eig(G_a G_a^T)),
+    and its rank, all computed once by ``row_space``."""
 
     G: np.ndarray
     gram: np.ndarray
     s: np.ndarray       # (3,) descending
-
-    @property
-    def rank_tolerance(self) -> float:
-        """As ``Decomposition.rank_tolerance``; the Gram route resolves singular values down
-        to about sqrt(eps) s_max, so rank loss is declared below 1e-6 s_max as well."""
-        return float(self.s[0]) * max(N_TANGENTIAL * np.finfo(float).eps, 1e-6)
-
-    @property
-    def rank(self) -> int:
-        return int(np.count_nonzero(self.s > self.rank_tolerance))
+    rank: int
 
     @property
     def full_rank(self) -> bool:
@@ -113,10 +111,12 @@ class RowSpace:
 
 
 def row_space(G_a: np.ndarray) -> RowSpace:
-    """G_a with its Gram matrix and singular values (no SVD)."""
+    """G_a with its Gram matrix, singular values and rank (no SVD); the rank counts the
+    singular values above max(the SVD's tolerance, GRAM_RANK_TOLERANCE) times s_max."""
     gram = G_a @ G_a.T
     s = np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[::-1], 0.0))
-    return RowSpace(G_a, gram, s)
+    tolerance = float(s[0]) * max(_SVD_EPS, GRAM_RANK_TOLERANCE)
+    return RowSpace(G_a, gram, s, int(np.count_nonzero(s > tolerance)))
 
 
 def decompose(G_a: np.ndarray) -> Decomposition:

@@ -115,10 +115,11 @@ class Atc2Controller(Controller):
         F_N = estimate_normal_forces(rpy, q_b)                                   # (3.76)
         v_c = kin.contact_velocities(np.concatenate([v_r, w_r, qd_b]))           # (3.5)
         states = np.column_stack([omega, delta, delta_dot])
+        F_c = wheel_ground_model.contact_forces(omega, delta, v_c, F_N)          # (3.89), (3.90)
         if self.observer is not None:
-            F_model = wheel_ground_model.contact_forces(omega, delta, v_c, F_N)[:, 0]   # (3.89)
-            self._bias = self.observer.step(omega, T_applied, F_model)              # (3.27)
-        windup = self._windup_delta(states, v_c, F_N, q_b)
+            self._bias = self.observer.step(omega, T_applied, F_c[:, 0])         # (3.27)
+            F_c[:, 0] += self._bias
+        windup = self._windup_delta(delta, F_c, q_b)
         y = np.array([v_r[0], v_r[1], w_r[2]])
         u_tilde = self.rover.step(y, y_ref, dy_ref, np.concatenate([v_r, w_r, rpy]), q_b, F_N,
                                   self.dt, windup, force_map=kin.rover_force_map[:, 2::3])  # (4.23)
@@ -130,11 +131,12 @@ class Atc2Controller(Controller):
         self._record(F_N)
         return np.concatenate([T_drive, T_steer])
 
-    def _windup_delta(self, states, v_c, F_N, q_b) -> np.ndarray | None:
-        """u~* of the last tick less the rover forces the wheels achieve now (4.13)."""
+    def _windup_delta(self, delta, F_c, q_b) -> np.ndarray | None:
+        """u~* of the last tick less the rover forces the wheels achieve now (4.13), from the
+        contact forces F_c (n, 2) the model (with the observer's bias) gives the measured states."""
         if self._u_tilde is None:
             return None
-        achieved = wheel_ground_model.output(states, v_c, F_N, bias=self._bias).reshape(-1)  # (4.48)
+        achieved = wheel_ground_model.to_s_frame(delta, F_c).reshape(-1)         # (4.48)
         return self._u_tilde - allocation_matrix(q_b) @ achieved                 # (4.13)
 
     def _record(self, F_N: np.ndarray) -> None:

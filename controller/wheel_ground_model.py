@@ -95,16 +95,20 @@ def contact_forces(omega: np.ndarray, delta: np.ndarray, v_c: np.ndarray, F_N: n
     return F
 
 
-def output(x: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,
-           p: WheelGroundParameters = DEFAULT_PARAMETERS, bias: np.ndarray | None = None) -> np.ndarray:
-    """y (n, 2) of (4.48): the contact forces rotated into s_i, ^siR_ci = (^ciR_si)^T; x (n, >= 2)
-    needs only its first two columns, omega and delta."""
-    F_c = contact_forces(x[:, 0], x[:, 1], v_c, F_N, p, bias)
-    c, s = np.cos(x[:, 1]), np.sin(x[:, 1])
+def to_s_frame(delta: np.ndarray, F_c: np.ndarray) -> np.ndarray:
+    """Contact-frame forces F_c (n, 2) in the s_i-frames: ^siR_ci F_c = Rot(delta) F_c (4.48)."""
+    c, s = np.cos(delta), np.sin(delta)
     y = np.empty_like(F_c)
     y[:, 0] = c * F_c[:, 0] - s * F_c[:, 1]
     y[:, 1] = s * F_c[:, 0] + c * F_c[:, 1]
     return y
+
+
+def output(x: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,
+           p: WheelGroundParameters = DEFAULT_PARAMETERS, bias: np.ndarray | None = None) -> np.ndarray:
+    """y (n, 2) of (4.48): the contact forces rotated into s_i, ^siR_ci = (^ciR_si)^T; x (n, >= 2)
+    needs only its first two columns, omega and delta."""
+    return to_s_frame(x[:, 1], contact_forces(x[:, 0], x[:, 1], v_c, F_N, p, bias))
 
 
 def dynamics(x: np.ndarray, u: np.ndarray, v_c: np.ndarray, F_N: np.ndarray,

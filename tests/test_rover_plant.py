@@ -25,29 +25,12 @@ from cosim.plant import FmuPlant, PlantError
 from cosim.rover_start import equilibrium_parameters
 
 import rover_plant_reference as ref
+from rover_plant_runs import STEP, ports, run
 
-STEP = 1e-3                      # s, communication step
 MP = ref.lumped_mass_properties()
 M_TOTAL = MP.m_body + float(np.sum(MP.m_bogie))
 G = 9.81
 STATE = ref.State.fmu_names()
-
-
-def run(fmu, parameters: dict, n_ticks: int, record: list[str], inputs=None) -> np.ndarray:
-    """Values of ``record`` at ticks 0..n_ticks; ``inputs(tick)`` gives the 24 inputs."""
-    with FmuPlant(fmu, STEP, parameters) as plant:
-        out = np.empty((n_ticks + 1, len(record)))
-        out[0] = plant.get(record)
-        for tick in range(n_ticks):
-            if inputs is not None:
-                plant.set_inputs(inputs(tick))
-            plant.step(tick)
-            out[tick + 1] = plant.get(record)
-    return out
-
-
-def ports(name: str, size: int = 6) -> list[str]:
-    return [f"{name}[{k}]" for k in range(1, size + 1)]
 
 
 @functools.lru_cache(maxsize=None)

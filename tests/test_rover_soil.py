@@ -27,10 +27,10 @@ from cosim.rover_start import StartError, equilibrium_parameters
 from cosim.scenario import ScenarioError, load_scenario
 
 import rover_plant_reference as ref
+from rover_plant_runs import STEP, ports, run
 import terramechanics_reference as tr
 
 SCENARIOS = Path(__file__).parents[1] / "scenarios"
-STEP = 1e-3                      # s, communication step
 MP = ref.lumped_mass_properties()
 M_TOTAL = MP.m_body + float(np.sum(MP.m_bogie))
 G = 9.81
@@ -41,33 +41,13 @@ MIX = (1, 1, 2, 2, 0, 0)
 WHEEL_RATE = 0.24                # rad/s: 0.03 m/s rim speed, the nominal scenario's speed
 
 
-def ports(name: str, size: int = 6) -> list[str]:
-    return [f"{name}[{k}]" for k in range(1, size + 1)]
-
-
 def models(values) -> dict[str, float]:
     values = [values] * 6 if np.isscalar(values) else values
     return {f"contact_model[{i}]": float(v) for i, v in enumerate(values, start=1)}
 
 
-def run(fmu, parameters: dict, n_ticks: int, record: list[str], inputs=None) -> np.ndarray:
-    """Values of ``record`` at ticks 0..n_ticks; ``inputs`` the 24 inputs (constant)."""
-    with FmuPlant(fmu, STEP, parameters) as plant:
-        out = np.empty((n_ticks + 1, len(record)))
-        out[0] = plant.get(record)
-        for tick in range(n_ticks):
-            if inputs is not None:
-                plant.set_inputs(inputs)
-            plant.step(tick)
-            out[tick + 1] = plant.get(record)
-    return out
-
-
-def servo_drive() -> np.ndarray:
-    """The 24 inputs: torques 0, all wheel rates WHEEL_RATE, steering angles 0 (servos on)."""
-    inputs = np.zeros(24)
-    inputs[12:18] = WHEEL_RATE
-    return inputs
+SERVO_DRIVE = np.zeros(24)       # the 24 inputs: torques 0, wheel rates WHEEL_RATE, steering 0 (servos on)
+SERVO_DRIVE[12:18] = WHEEL_RATE
 
 
 # ---------------------------------------------------------------- equilibrium start, every model
@@ -145,7 +125,7 @@ def terra_drive(rover_plant_fmu):
     start = equilibrium_parameters(rover_plant_fmu, parameters=models(1))
     parameters = start | {"drive_mode": 1, "steer_mode": 1, "cosim.substep": 5e-4}
     record = ports("slip_velocity") + ports("omega") + ports("F_c_N") + ports("F_c_x") + ports("r_0", 3)
-    out = run(rover_plant_fmu, parameters, 30_000, record, servo_drive())
+    out = run(rover_plant_fmu, parameters, 30_000, record, lambda tick: SERVO_DRIVE)
     return {"slip": out[:, :6] / (out[:, 6:12] * R_WHEEL + 1e-300), "F_N": out[:, 12:18],
             "F_x": out[:, 18:24], "r_0": out[:, 24:27]}
 
@@ -213,7 +193,7 @@ def test_mixed_models_drive(rover_plant_fmu):
     parameters = start | {"drive_mode": 1, "steer_mode": 1, "cosim.substep": 5e-4}
     record = (ports("r_0", 3) + ports("F_c_N") + ports("sinkage") + ports("sinkage_eff")
               + ports("sinkage_nEff") + ports("d_peak") + ports("j_m") + ports("s_res"))
-    out = run(rover_plant_fmu, parameters, 5000, record, servo_drive())
+    out = run(rover_plant_fmu, parameters, 5000, record, lambda tick: SERVO_DRIVE)
     assert out[-1, 0] - out[0, 0] > 0.1
     normal, d, d_eff, d_nEff = (out[:, 3 + 6 * k:9 + 6 * k] for k in range(4))
     d_peak, j_m, s_res = (out[:, 27 + 6 * k:33 + 6 * k] for k in range(3))
