@@ -1,11 +1,11 @@
-"""ExoMars BB2 dimensions used by the controllers (``shared/notes/bb2-geometry.md``).
+"""ExoMars BB2 dimensions used by the controllers (``docs/bb2-geometry.md``).
 
 Frames: rover frame 'r' at the composite CoG, x forward, y left, z up (m).
 Wheel order as in the dissertation's (3.2): 1 left front, 2 left middle,
 3 left rear, 4 right rear, 5 right middle, 6 right front. Bogies: b1 left,
 b2 rear, b3 right. The contact points (q_b = 0) are reconstructed from the
 dissertation's zero-dynamics eigenvalues (exact); pivots, steering offsets and
-leg length are scaled estimates (see the note).
+leg length are scaled estimates (see that page).
 """
 
 from __future__ import annotations
@@ -35,4 +35,4 @@ LEG_LENGTH = 0.28  # m, steering joint to contact point, straight down the steer
 
 CONTACT_POINTS = np.array([[0.68, 0.60, -0.596], [0.04, 0.60, -0.596], [-0.68, 0.60, -0.596],
                            [-0.68, -0.60, -0.596], [0.04, -0.60, -0.596], [0.68, -0.60, -0.596]])
-"""Contact points at q_b = 0 as the note gives them (m); ``kinematics`` must reproduce them."""
+"""Contact points at q_b = 0 as docs/bb2-geometry.md gives them (m); ``kinematics`` must reproduce them."""

@@ -11,7 +11,8 @@ measured states; on soft soil the two differ (TerRA's passive resistance and ste
 the bias b = F_c,x - F_c,x,model per wheel, which ``wheel_ground_model`` adds to (3.89): the
 wheel level then regulates the force the wheel really has, and turning a wheel rotates the
 real longitudinal force, not the modelled one (without the bias that difference feeds a
-lateral instability; see the closing note of issue 6). Not in the dissertation.
+lateral instability, README "The controllers on soil they were not designed for"). Not in the
+dissertation.
 
 T, omega and F_c,x,model pass through one state-variable filter (``DerivativeFilter``), so
 the derivative is smooth and all three carry the same lag: b is the filtered force error.

@@ -13,8 +13,8 @@ along each contact normal (s_i z axis, zero contact angle) through J_F,N^T (4.6)
 the soil is flat at the constant heights z_g,i, z_g_dot = 0 (4.32). The
 tangential-force disturbances z_rF are not considered, as in the dissertation.
 
-Parameters (``shared/notes/bb2-geometry.md``): m = 100 kg, Theta = diag(37.5) kg m^2,
-k_s = 1e5 N/m, k_d = 2 sqrt(k_s m) N s/m per wheel (the note's reconstruction; the
+Parameters (``docs/bb2-geometry.md``): m = 100 kg, Theta = diag(37.5) kg m^2,
+k_s = 1e5 N/m, k_d = 2 sqrt(k_s m) N s/m per wheel (reconstructed in docs/bb2-geometry.md; the
 dissertation does not state k_d). The equilibrium soil heights solve (4.33),
 three independent equations (heave force, roll and pitch torque) in six
 unknowns; the minimum-norm solution is taken (at q_b = 0 it equals the

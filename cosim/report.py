@@ -5,7 +5,7 @@ figure set of the dissertation's Chapter 5 for the runs given (PNG images
 embedded as base64, no external files, no scripts), each run in its own colour
 with its controller in the legend, and a metrics table (``cosim.metrics``)
 with a column per run beside what the dissertation reports
-(``shared/notes/thesis-scenarios.md``). ``format_headline`` prints the same
+(``docs/scenarios.md``). ``format_headline`` prints the same
 headline table for a terminal.
 
 Figures (numbers as in the dissertation): 5.2a path over the terrain; 5.3
