@@ -86,8 +86,8 @@ def amortized_optimization_us(samples: np.ndarray, every: int = 100) -> float:
 
 
 def nominal_rtf(controller: str, transport: str) -> float:
-    from cosim.orchestrator import run_scenario
-    from cosim.scenario import load_scenario
+    from cosim.core.orchestrator import run_scenario
+    from cosim.core.scenario import load_scenario
     from fmus.build import build_fmu
     scenario = load_scenario(NOMINAL, [f'controller.name="{controller}"', "controller.params={}"])
     with tempfile.TemporaryDirectory() as out:

@@ -31,8 +31,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import bench_transport_floor as floor  # noqa: E402
 
-from cosim.orchestrator import run_scenario  # noqa: E402
-from cosim.scenario import load_scenario  # noqa: E402
+from cosim.core.orchestrator import run_scenario  # noqa: E402
+from cosim.core.scenario import load_scenario  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
 
 SCENARIOS = {"rover": ROOT / "scenarios" / "rover_openloop.toml",

@@ -40,8 +40,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cosim import rover_signals  # noqa: E402
-from cosim.plant import FmuPlant  # noqa: E402
-from cosim.rover_start import equilibrium_parameters  # noqa: E402
+from cosim.core.plant import FmuPlant  # noqa: E402
+from cosim.rover.equilibrium_start import equilibrium_parameters  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

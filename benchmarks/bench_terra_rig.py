@@ -35,8 +35,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cosim.plant import FmuPlant  # noqa: E402
-from cosim.single_wheel_rig import CONTACT_MODELS, rig_parameters  # noqa: E402
+from cosim.core.plant import FmuPlant  # noqa: E402
+from cosim.rover.single_wheel_rig import CONTACT_MODELS, rig_parameters  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

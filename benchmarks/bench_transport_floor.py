@@ -42,7 +42,7 @@ import zmq
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cosim.transport import connect, free_endpoint, listen  # noqa: E402
+from cosim.core.transport import connect, free_endpoint, listen  # noqa: E402
 
 REQUEST_BYTES, REPLY_BYTES = 1088, 64  # the RoverPlant sensor and command frames (120 outputs)
 WARMUP = 1000

@@ -12,8 +12,8 @@ import os
 import sys
 import time
 
-from cosim.controller_session import ControllerSession, serve
-from cosim.transport import listen
+from cosim.core.controller_session import ControllerSession, serve
+from cosim.core.transport import listen
 
 
 class FaultySession(ControllerSession):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.plant import FmuPlant
+from cosim.core.plant import FmuPlant
 
 STEP = 1e-3                      # s, communication step
 

@@ -20,10 +20,10 @@ import numpy as np
 from controller.atc2 import DIAGNOSTICS as ATC2_DIAGNOSTICS
 from controller.icr import IcrController
 from controller.signals import Signal
-from cosim.results import ResultWriter, write_run_json
+from cosim.core.results import ResultWriter, write_run_json
 from cosim.rover_signals import INPUTS, OUTPUTS
-from cosim.scenario import Scenario
-from cosim.trajectory import ReferenceTrajectory, TrajectoryStep, trajectory_signals
+from cosim.core.scenario import Scenario
+from cosim.core.trajectory import ReferenceTrajectory, TrajectoryStep, trajectory_signals
 
 #: a time-compressed nominal scenario (Figure 5.2b's a, b, c, d)
 SHORT_STEPS = ({"t": 0.0, "v_x": 0.03}, {"t": 10.0, "v_x": 0.03, "v_y": 0.01},

@@ -11,9 +11,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from cosim.metrics import compute_metrics
-from cosim.orchestrator import run_scenario
-from cosim.scenario import load_scenario
+from cosim.analysis.metrics import compute_metrics
+from cosim.core.orchestrator import run_scenario
+from cosim.core.scenario import load_scenario
 
 REPO = Path(__file__).parents[1]
 NOMINAL = REPO / "scenarios" / "nominal.toml"

@@ -32,7 +32,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from cosim.plant import FmuPlant
+from cosim.core.plant import FmuPlant
 from fmus.build import build_fmu
 from fmus.build_error import BuildError
 

@@ -180,7 +180,7 @@ def test_stale_evaluation_order_is_counted_and_repaired(tmp_path):
     """rumoca evaluates ``a`` before ``damping``; the build finds that two passes are
     needed and the FMU then matches the analytic damped oscillator to 1e-9."""
     import numpy as np
-    from cosim.plant import FmuPlant
+    from cosim.core.plant import FmuPlant
     fmu = build_fmu("Order", source_dir=write_sources(tmp_path / "src", {"Order.mo": ORDER}),
                     out_dir=tmp_path)
     with zipfile.ZipFile(fmu) as archive:

@@ -8,9 +8,9 @@ import pytest
 from controller.openloop import OpenLoop
 from controller.base import ControllerConfigError
 from controller.signals import Signal
-from cosim import handshake
-from cosim.controller_session import ControllerSession
-from cosim.frames import CommandFrame, FrameError, SensorFrame
+from cosim.core import handshake
+from cosim.core.controller_session import ControllerSession
+from cosim.core.frames import CommandFrame, FrameError, SensorFrame
 
 
 def test_frames_round_trip_bit_exactly():

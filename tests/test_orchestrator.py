@@ -13,10 +13,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from cosim.orchestrator import run_scenario
-from cosim.plant import FmuPlant
-from cosim.scenario import load_scenario
-from cosim.transport import free_endpoint
+from cosim.core.orchestrator import run_scenario
+from cosim.core.plant import FmuPlant
+from cosim.core.scenario import load_scenario
+from cosim.core.transport import free_endpoint
 
 REPO = Path(__file__).parents[1]
 RIG = REPO / "scenarios" / "rig_openloop.toml"
@@ -86,7 +86,7 @@ def test_every_transport_gives_bit_identical_results(tmp_path, single_wheel_rig_
 
 
 def test_udp_endpoints_get_the_scenario_poll_mode_unless_they_choose():
-    from cosim.controller_link import _with_udp_poll
+    from cosim.core.controller_link import _with_udp_poll
     assert _with_udp_poll("udp://127.0.0.1:5000", "busy") == "udp://127.0.0.1:5000?poll=busy"
     assert _with_udp_poll("udp://h:1?linger=0", "block") == "udp://h:1?linger=0&poll=block"
     assert _with_udp_poll("udp://h:1?poll=block", "busy") == "udp://h:1?poll=block"
@@ -202,7 +202,7 @@ def test_realtime_paces_to_the_wall_clock(tmp_path, single_wheel_rig_fmu):
 
 def test_udp_with_5_percent_loss_is_bit_identical_to_zeromq(tmp_path, single_wheel_rig_fmu):
     """A relay drops 5 % of datagrams each way: resends cost time, never a step or a tick."""
-    from cosim.transport import parse_endpoint
+    from cosim.core.transport import parse_endpoint
     from lossy_udp_proxy import LossyProxy
     reference = table(run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="zmq",
                           name="zmq"))

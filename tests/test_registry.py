@@ -9,8 +9,8 @@ from controller import registry
 from controller.base import Controller
 from controller.openloop import OpenLoop
 from controller.signals import Signal
-from cosim import handshake
-from cosim.controller_session import ControllerSession
+from cosim.core import handshake
+from cosim.core.controller_session import ControllerSession
 
 
 class Hold(Controller):

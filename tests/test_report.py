@@ -8,8 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from cosim import metrics as mx
-from cosim import report
+from cosim.analysis import metrics as mx
+from cosim.analysis import report
 from synthetic_runs import write_run
 
 FIGURES = (("5.2a", "Path over the terrain"), ("5.3", "Velocity tracking"),

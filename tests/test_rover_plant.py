@@ -21,8 +21,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
 from cosim import rover_signals
-from cosim.plant import FmuPlant, PlantError
-from cosim.rover_start import equilibrium_parameters
+from cosim.core.plant import FmuPlant, PlantError
+from cosim.rover.equilibrium_start import equilibrium_parameters
 
 import rover_plant_reference as ref
 from rover_plant_runs import STEP, ports, run

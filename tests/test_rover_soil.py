@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from cosim.orchestrator import start_parameters
-from cosim.plant import FmuPlant, PlantError
-from cosim.rover_start import StartError, equilibrium_parameters
-from cosim.scenario import ScenarioError, load_scenario
+from cosim.core.orchestrator import start_parameters
+from cosim.core.plant import FmuPlant, PlantError
+from cosim.rover.equilibrium_start import StartError, equilibrium_parameters
+from cosim.core.scenario import ScenarioError, load_scenario
 
 import rover_plant_reference as ref
 from rover_plant_runs import STEP, ports, run

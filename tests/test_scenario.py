@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.scenario import ScenarioError, load_scenario
+from cosim.core.scenario import ScenarioError, load_scenario
 
 SCENARIOS = Path(__file__).parents[1] / "scenarios"
 MINIMAL = """name = "t"

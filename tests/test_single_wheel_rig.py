@@ -7,8 +7,8 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from cosim.plant import FmuPlant
-from cosim.single_wheel_rig import RIG_PARAMETERS
+from cosim.core.plant import FmuPlant
+from cosim.rover.single_wheel_rig import RIG_PARAMETERS
 
 import single_wheel_rig_reference as ref
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from cosim.plant import FmuPlant
-from cosim.single_wheel_rig import RigRun, plot_rig, rig_parameters, run_rig, slip_ratio
+from cosim.core.plant import FmuPlant
+from cosim.rover.single_wheel_rig import RigRun, plot_rig, rig_parameters, run_rig, slip_ratio
 
 import single_wheel_rig_reference as rig
 import terramechanics_reference as tr

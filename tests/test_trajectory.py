@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.trajectory import (DERIVATIVES, ReferenceTrajectory, TrajectoryStep,
+from cosim.core.trajectory import (DERIVATIVES, ReferenceTrajectory, TrajectoryStep,
                               trajectory_signals)
 
 TAU, DT = 2.0, 1e-3

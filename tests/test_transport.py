@@ -29,9 +29,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
 
-from cosim.transport import (Channel, EndpointInUse, TransportError, TransportTimeout,  # noqa: E402
+from cosim.core.transport import (Channel, EndpointInUse, TransportError, TransportTimeout,  # noqa: E402
                              connect, free_endpoint, listen, parse_endpoint)
-from cosim.transport import udp_channel  # noqa: E402
+from cosim.core.transport import udp_channel  # noqa: E402
 from lossy_udp_proxy import LossyProxy  # noqa: E402
 
 QUIT = b"quit"
@@ -391,7 +391,7 @@ def test_free_endpoints_are_distinct_and_parse():
 
 def test_shm_checked_mode_round_trips_and_rejects_a_torn_read(monkeypatch):
     """Weakly ordered CPUs (aarch64) verify each message's CRC; exercised here on any CPU."""
-    from cosim.transport import shm_channel
+    from cosim.core.transport import shm_channel
     monkeypatch.setattr(shm_channel, "CHECKED", True)
     endpoint = free_endpoint("shm")
     with listen(endpoint) as server, connect(endpoint) as client:

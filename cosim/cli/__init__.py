@@ -23,7 +23,7 @@ def _build_fmu(args: argparse.Namespace) -> int:
 
 def _rig(args: argparse.Namespace) -> int:
     from fmus.build import build_fmu
-    from .single_wheel_rig import CONTACT_MODELS, RigRun, plot_rig, run_rig
+    from ..rover.single_wheel_rig import CONTACT_MODELS, RigRun, plot_rig, run_rig
     fmu = build_fmu("SingleWheelRig")
     frame = run_rig(fmu, RigRun(duration=args.stop_time),
                     parameters={"contact_model": float(args.contact_model)} if args.contact_model else None)
@@ -40,8 +40,8 @@ def _rig(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from fmus.build import build_fmu
-    from .orchestrator import default_out_dir, run_scenario
-    from .scenario import load_scenario
+    from ..core.orchestrator import default_out_dir, run_scenario
+    from ..core.scenario import load_scenario
     overrides = list(args.set)
     if args.controller:
         overrides.append(f"controller.name={args.controller!r}".replace("'", '"'))
@@ -64,8 +64,8 @@ def _run(args: argparse.Namespace) -> int:
 
 def _serve(args: argparse.Namespace) -> int:
     from controller import registry
-    from .controller_session import ControllerSession, serve
-    from .transport import listen
+    from ..core.controller_session import ControllerSession, serve
+    from ..core.transport import listen
     if args.controller is not None and args.controller not in registry.available():
         print(f"rover-cosim: error: unknown controller {args.controller!r} "
               f"(known: {', '.join(registry.available())})", file=sys.stderr)
@@ -75,8 +75,8 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .metrics import read_record, store_metrics
-    from .report import build_report, format_headline, run_label
+    from ..analysis.metrics import read_record, store_metrics
+    from ..analysis.report import build_report, format_headline, run_label
     missing = [d for d in args.runs if not (Path(d) / "results.parquet").exists()]
     if missing:
         print(f"rover-cosim: error: no results.parquet in {', '.join(map(str, missing))}",
@@ -91,7 +91,7 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    from ..analysis.demo import run_demo
     report, headline, outcomes = run_demo(Path(args.out), args.stop_time, args.transport,
                                           progress=sys.stderr.isatty())
     for outcome in outcomes:
@@ -177,11 +177,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _user_errors() -> tuple[type[Exception], ...]:
-    from .handshake import HandshakeError
-    from .plant import PlantParameterError
-    from .rover_start import StartError
-    from .scenario import ScenarioError
-    from .transport import EndpointInUse
+    from ..core.handshake import HandshakeError
+    from ..core.plant import PlantParameterError
+    from ..rover.equilibrium_start import StartError
+    from ..core.scenario import ScenarioError
+    from ..core.transport import EndpointInUse
     return (BuildError, ScenarioError, HandshakeError, EndpointInUse, PlantParameterError,
             StartError)
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .plant import FmuPlant
+from ..core.plant import FmuPlant
 
 RIG_PARAMETERS = {
     "drive_mode": 1.0,                  # rate servo

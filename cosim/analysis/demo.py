@@ -13,11 +13,11 @@ from pathlib import Path
 from fmus.build import build_fmu
 
 from .metrics import read_record, store_metrics
-from .orchestrator import RunOutcome, run_scenario
+from ..core.orchestrator import RunOutcome, run_scenario
 from .report import build_report, format_headline, run_label
-from .scenario import load_scenario
+from ..core.scenario import load_scenario
 
-NOMINAL = Path(__file__).resolve().parents[1] / "scenarios" / "nominal.toml"
+NOMINAL = Path(__file__).resolve().parents[2] / "scenarios" / "nominal.toml"
 WINDOW = (90.0, 200.0)  # s, the nominal evaluation window (Section 5.2.3)
 RUNS = (("atc2", ["controller.name=\"atc2\"", "controller.params.optimize=true"]),
         ("atc2-rho0", ["controller.name=\"atc2\"", "controller.params.optimize=false"]),

@@ -116,7 +116,7 @@ def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
     start = scenario.plant.start
     if start is None:
         return parameters
-    from .rover_start import equilibrium_parameters
+    from ..rover.equilibrium_start import equilibrium_parameters
     try:
         return equilibrium_parameters(fmu_path, start.x, start.y, start.yaw, parameters)
     except KeyError as err:

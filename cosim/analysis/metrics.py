@@ -50,7 +50,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 from scipy import signal
 
-from .results import write_run_json
+from ..core.results import write_run_json
 
 WHEELS = (1, 2, 3, 4, 5, 6)
 #: tracking channels: (name, measured column, reference column, unit)

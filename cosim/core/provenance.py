@@ -9,7 +9,7 @@ from importlib import metadata
 from pathlib import Path
 
 PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "pyzmq", "fmpy", "rumoca", "pydantic")
-REPO_DIR = Path(__file__).resolve().parents[1]
+REPO_DIR = Path(__file__).resolve().parents[2]
 
 
 def git_commit() -> dict[str, object]:
