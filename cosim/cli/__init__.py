@@ -179,11 +179,11 @@ def _parser() -> argparse.ArgumentParser:
 def _user_errors() -> tuple[type[Exception], ...]:
     from ..core.handshake import HandshakeError
     from ..core.plant import PlantParameterError
-    from ..rover.equilibrium_start import StartError
+    from ..core.plant_profile import PlantStartError
     from ..core.scenario import ScenarioError
     from ..core.transport import EndpointInUse
     return (BuildError, ScenarioError, HandshakeError, EndpointInUse, PlantParameterError,
-            StartError)
+            PlantStartError)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -198,6 +198,3 @@ def main(argv: list[str] | None = None) -> int:
         print("rover-cosim: interrupted", file=sys.stderr)
         return 130
 
-
-if __name__ == "__main__":
-    sys.exit(main())

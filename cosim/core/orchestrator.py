@@ -30,6 +30,7 @@ from . import handshake
 from .controller_link import ControllerLink
 from .frames import END_OF_RUN, CommandFrame, FrameError, SensorFrame
 from .plant import FmuPlant, PlantError, PlantParameterError
+from .plant_profile import plant_profile
 from .provenance import provenance
 from .results import ResultWriter, write_run_json
 from .scenario import Scenario
@@ -101,24 +102,20 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     return RunOutcome(out_dir, status, reason, last_tick, exit_code)
 
 
-SEED_PARAMETERS = {"RoverPlant": "uneven_seed"}
-"""The plant parameter that the scenario's ``seed`` sets (unless the scenario sets it itself)."""
-
-
 def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
-    """The scenario's plant parameters (its seed in the plant's seed parameter), those the
-    controller needs set over them, and the equilibrium start values of the start pose when
-    there is one (``cosim.rover_start``)."""
+    """The scenario's plant parameters (its seed in the plant profile's seed parameter), those
+    the controller needs set over them, and the start values of the start pose when there is
+    one (the plant profile's start state)."""
+    profile = plant_profile(scenario.plant.model)
     parameters = dict(scenario.plant.parameters)
-    if scenario.plant.model in SEED_PARAMETERS:
-        parameters.setdefault(SEED_PARAMETERS[scenario.plant.model], float(scenario.seed))
+    if profile.seed_parameter is not None:
+        parameters.setdefault(profile.seed_parameter, float(scenario.seed))
     parameters.update(registry.controller_class(scenario.controller.name).plant_parameters)
     start = scenario.plant.start
     if start is None:
         return parameters
-    from ..rover.equilibrium_start import equilibrium_parameters
     try:
-        return equilibrium_parameters(fmu_path, start.x, start.y, start.yaw, parameters)
+        return profile.start_state(fmu_path, start.x, start.y, start.yaw, parameters)
     except KeyError as err:
         raise PlantParameterError(f"{Path(fmu_path).name} has no parameter {err} "
                                   "(plant.parameters)") from None

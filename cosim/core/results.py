@@ -10,7 +10,7 @@ group at a time, so a run that stops part-way keeps every completed tick.
 A row group is handed to Arrow without per-column conversion (``pa.array`` of
 a NumPy array costs ~35 us per column, ``from_buffers`` ~2 us) and written
 without dictionary encoding (float signals rarely repeat; it doubled the write
-time of a RoverPlant row group): about 1-4 us per tick instead of ~20.
+time of a 160-column row group): about 1-4 us per tick instead of ~20.
 """
 
 from __future__ import annotations

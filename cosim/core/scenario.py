@@ -20,6 +20,7 @@ from pydantic_core import PydanticCustomError
 
 from controller import registry
 
+from .plant_profile import PlantParameterValueError, models_with_start_state, plant_profile
 
 
 class ScenarioError(ValueError):
@@ -37,66 +38,33 @@ class StartPose(_Strict):
     yaw: float = Field(0.0, description="rad, yaw angle")
 
 
-CONTACT_MODELS = {0: "synthesis", 1: "TerRA", 2: "Bekker-Wong"}
-"""Values of the plants' ``contact_model`` parameter (RoverPlant: one per wheel)."""
-N_WHEELS = 6
-
-
-def _contact_model_error(name: str, value: Any, message: str) -> PydanticCustomError:
-    return PydanticCustomError("plant_parameter", "{message}",
-                               {"name": name, "value": value, "message": message})
-
-
-def _contact_model(name: str, value: Any, shown: Any = None, wheel: int | None = None) -> float:
-    """``value`` as a contact model number, else an error naming ``name`` and the value."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in CONTACT_MODELS:
-        known = ", ".join(f"{k} ({v})" for k, v in CONTACT_MODELS.items())
-        where = f"wheel {wheel}: " if wheel is not None else ""
-        raise _contact_model_error(name, value if shown is None else shown,
-                                   f"{where}{value!r} is not a contact model (known: {known})")
-    return float(value)
-
-
 class PlantConfig(_Strict):
     model: str = Field(description="plant model name, built from fmus/modelica")
     parameters: dict[str, float] = Field(
         default_factory=dict,
-        description="FMU parameters set before initialization (SI); RoverPlant's contact_model "
-                    "may be one value for all six wheels or a list of six")
-    start: StartPose | None = Field(None, description="RoverPlant: start pose, equilibrium solved")
+        description="FMU parameters set before initialization (SI), as the plant's profile "
+                    "expands and checks them (cosim.core.plant_profile)")
+    start: StartPose | None = Field(None, description="start pose, the start state solved by the "
+                                    "plant's profile")
 
     @field_validator("parameters", mode="before")
     @classmethod
-    def _contact_models(cls, value: Any, info: ValidationInfo) -> Any:
-        """``contact_model``: 0, 1 or 2. For RoverPlant one value for all wheels or a list of
-        six, expanded to the FMU's ``contact_model[1]`` .. ``contact_model[6]``."""
+    def _expanded_by_the_profile(cls, value: Any, info: ValidationInfo) -> Any:
+        """The parameters as the plant profile of ``model`` expands and checks them."""
         model = info.data.get("model")
-        if not isinstance(value, dict) or model not in ("RoverPlant", "SingleWheelRig"):
+        if not isinstance(value, dict) or model is None:
             return value
-        out = {}
-        for name, given in value.items():
-            if model == "RoverPlant" and name == "contact_model":
-                values = given if isinstance(given, list) else [given] * N_WHEELS
-                if len(values) != N_WHEELS:
-                    raise _contact_model_error(name, given, f"needs {N_WHEELS} values (one per wheel, "
-                                               "in the order of (3.2)) or one value for all wheels")
-                for i, v in enumerate(values, start=1):
-                    out[f"contact_model[{i}]"] = _contact_model(
-                        name, v, given, i if isinstance(given, list) else None)
-            elif (model == "SingleWheelRig" and name == "contact_model") or (
-                    model == "RoverPlant" and name in {f"contact_model[{i}]" for i in range(1, N_WHEELS + 1)}):
-                out[name] = _contact_model(name, given)
-            else:
-                out[name] = given
-        # an explicit contact_model[i] overrides the value for all wheels
-        explicit = {k for k in value if k.startswith("contact_model[")}
-        return out | {k: _contact_model(k, value[k]) for k in explicit if k in out}
+        try:
+            return plant_profile(model).expand_parameters(value)
+        except PlantParameterValueError as err:
+            raise PydanticCustomError("plant_parameter", "{message}", {
+                "name": err.name, "value": err.value, "message": err.message}) from None
 
     @model_validator(mode="after")
-    def _start_needs_rover(self) -> "PlantConfig":
-        if self.start is not None and self.model != "RoverPlant":
-            raise ValueError(f"plant.start (an equilibrium start pose) applies to RoverPlant, "
-                             f"not {self.model}")
+    def _start_needs_a_start_state(self) -> "PlantConfig":
+        if self.start is not None and plant_profile(self.model).start_state is None:
+            raise ValueError(f"plant.start (an equilibrium start pose) applies to "
+                             f"{', '.join(models_with_start_state())}, not {self.model}")
         return self
 
     @field_validator("model")
@@ -152,7 +120,7 @@ class OutputConfig(_Strict):
     dir: str | None = Field(None, description="output folder (default results/<name>-<controller>-<time>)")
     csv: bool = False
     row_group_ticks: int = Field(5000, gt=0, description="ticks per Parquet row group (each costs "
-                                 "~20 us per column to write: a RoverPlant row 4.4 us at 1000 ticks, 3.0 at 5000)")
+                                 "~20 us per column to write: a 160-column row 4.4 us at 1000 ticks, 3.0 at 5000)")
 
 
 class Scenario(_Strict):

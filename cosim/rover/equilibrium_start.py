@@ -52,6 +52,8 @@ from fmpy.fmi2 import FMU2Slave
 
 from controller.rover_level import rpy_matrix  # 0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)
 
+from ..core.plant_profile import PlantStartError
+
 #: the start parameters this module computes, in the order of the unknowns
 UNKNOWNS = ("z_start", "roll_start", "pitch_start", "qb_start[1]", "qb_start[2]", "qb_start[3]")
 #: TerRA peak-sinkage start per wheel, set to the equilibrium sinkage of the TerRA wheels
@@ -65,7 +67,7 @@ _RESIDUALS = ([f"rhs_v[{k}]" for k in (1, 2, 3)] + [f"rhs_w[{k}]" for k in (1, 2
               + [f"d[{i}]" for i in range(1, 7)])
 
 
-class StartError(RuntimeError):
+class StartError(PlantStartError):
     """No equilibrium was found (e.g. the pose puts a wheel off a cliff)."""
 
 

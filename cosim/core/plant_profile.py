@@ -1,0 +1,68 @@
+"""What the core needs to know about a plant model beyond its FMU ports: its plant profile.
+
+The core reaches a plant only through its FMU (ports, parameters); whatever one
+plant model adds is a ``PlantProfile``, looked up by the scenario's
+``plant.model``:
+
+* ``seed_parameter``: the FMU parameter that the scenario's ``seed`` sets
+  (unless the scenario sets it itself);
+* ``expand_parameters``: the scenario's ``plant.parameters`` as the FMU's
+  parameters (expanded, checked); it raises ``PlantParameterValueError``,
+  which the scenario reports as ``file: plant.parameters.NAME: VALUE: message``;
+* ``start_state``: ``(fmu_path, x, y, yaw, parameters) -> parameters`` with the
+  start values that put the plant at rest at the scenario's ``plant.start``
+  pose; raises ``PlantStartError`` when there is none. A plant without it
+  refuses a start pose.
+
+Profiles register through the entry-point group ``rover_cosim.plant_profiles``
+(``ModelName = "module:PROFILE"``; the project's own in ``cosim.rover.profiles``),
+so a new plant needs no edit here. A model without a profile gets
+``PlantProfile()``: no seed parameter, its parameters as given, no start pose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+ENTRY_POINT_GROUP = "rover_cosim.plant_profiles"
+
+StartState = Callable[[Path, float, float, float, Mapping[str, float]], dict[str, float]]
+"""``(fmu_path, x, y, yaw, parameters) -> parameters`` plus the start values at rest."""
+
+
+class PlantParameterValueError(ValueError):
+    """A scenario parameter value the plant refuses: its name, the value as given, why."""
+
+    def __init__(self, name: str, value: Any, message: str):
+        super().__init__(message)
+        self.name, self.value, self.message = name, value, message
+
+
+class PlantStartError(RuntimeError):
+    """The plant's start-state solver found no start state (the message says why)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantProfile:
+    seed_parameter: str | None = None
+    expand_parameters: Callable[[Mapping[str, Any]], dict[str, Any]] = dict
+    start_state: StartState | None = None
+
+
+@functools.cache
+def _profiles() -> dict[str, PlantProfile]:
+    return {entry.name: entry.load() for entry in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def plant_profile(model: str) -> PlantProfile:
+    """The profile registered for the plant model ``model``, else the default one."""
+    return _profiles().get(model, PlantProfile())
+
+
+def models_with_start_state() -> tuple[str, ...]:
+    """The plant models whose profile solves a start state, sorted."""
+    return tuple(sorted(model for model, profile in _profiles().items() if profile.start_state))

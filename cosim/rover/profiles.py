@@ -1,0 +1,16 @@
+"""The plant profiles of the rover plants (``cosim.core.plant_profile``), registered in
+``pyproject.toml`` under the entry-point group ``rover_cosim.plant_profiles``."""
+
+from __future__ import annotations
+
+from ..core.plant_profile import PlantProfile
+from .contact_models import rover_plant_parameters, single_wheel_rig_parameters
+from .equilibrium_start import equilibrium_parameters
+
+ROVER_PLANT = PlantProfile(seed_parameter="uneven_seed", expand_parameters=rover_plant_parameters,
+                           start_state=equilibrium_parameters)
+"""RoverPlant: the seed sets the uneven terrain, ``contact_model`` per wheel, the
+equilibrium start (``cosim.rover.equilibrium_start``)."""
+
+SINGLE_WHEEL_RIG = PlantProfile(expand_parameters=single_wheel_rig_parameters)
+"""SingleWheelRig: its one ``contact_model`` checked."""
