@@ -1,45 +1,35 @@
-"""The lockstep co-simulation loop: plant FMU and controller, one exchange per tick.
+"""A run of a scenario: the plant and the controller in lockstep, its observers, ``run.json``.
 
-Tick k is t = k * dt (integer ticks, time is never accumulated). Each tick:
-
-1. read the plant outputs at t and sample the reference trajectory at t;
-2. send the sensor frame (tick, outputs, trajectory) to the controller and
-   wait for its command frame, which must echo the tick;
-3. set the commanded plant inputs and ``doStep`` from t to t + dt;
-4. append the row (sensors, commands, diagnostics) to the results.
-
-Neither side runs ahead: the plant waits for the commands, the controller for
-the next sensor frame (the dissertation's blocking UDP exchange, Section 5.1).
-A run that fails part-way keeps every completed tick and records why.
+``run_scenario`` resolves the plant's start parameters (the scenario's, its
+plant profile's seed and start state, the controller's), opens the plant and
+the controller session, and runs the lockstep loop (``cosim.core.lockstep``)
+with its observers: the result writer, the tick timer, with ``--realtime`` the
+pacer and on a terminal the progress line. ``run.json`` records the set-up
+before the loop and the outcome after it; a run that fails part-way keeps
+every completed tick and records why.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import datetime as dt_
-import sys
-import time
 from pathlib import Path
 
-import numpy as np
-
 from controller import registry
-from controller.signals import Signal, selector, signals
 
 from . import handshake
 from .controller_link import ControllerLink
-from .frames import END_OF_RUN, CommandFrame, FrameError, SensorFrame
-from .plant import FmuPlant, PlantError, PlantParameterError
+from .lockstep import Lockstep
+from .observer import LoopObserver
+from .plant import FmuPlant, PlantParameterError
 from .plant_profile import plant_profile
+from .progress import ProgressLine
 from .provenance import provenance
-from .results import ResultWriter, write_run_json
+from .realtime import RealtimePacer
+from .results import ResultRecorder, write_run_json
 from .scenario import Scenario
 from .timing import TickTimer
-from .transport import TransportError, TransportTimeout
-from .trajectory import ReferenceTrajectory, TrajectoryStep, trajectory_signals
-
-HANDSHAKE_TIMEOUT_S = 30.0  # the controller process imports numpy & co. first
-TRAJECTORY_BLOCK = 1000     # ticks of the reference trajectory computed at a time
+from .transport import TransportError
 
 
 @dataclasses.dataclass
@@ -79,7 +69,7 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         link = None
         try:
             link = ControllerLink(transport, scenario.controller.name, attach, scenario.bus.udp_poll)
-            loop = _Lockstep(scenario, plant, link, realtime)
+            loop = Lockstep(scenario, plant, link)
         except (handshake.HandshakeError, TransportError) as err:
             record.update(status="aborted", reason=f"session not opened: {err}")
             write_run_json(out_dir, record)
@@ -88,18 +78,27 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
             raise
         record["frame_bytes"] = {"sensor": loop.sensor_frame.nbytes,
                                  "command": loop.command_frame.nbytes}
-        writer = ResultWriter(out_dir, loop.columns, scenario.step_size,
-                              scenario.output.row_group_ticks, scenario.output.csv)
+        recorder = ResultRecorder(out_dir, scenario.output.row_group_ticks, scenario.output.csv)
+        timer = TickTimer()
+        pacer = RealtimePacer(timer) if realtime else None
         try:
-            status, reason, last_tick = loop.run(writer, progress)
+            status, reason, last_tick = loop.run(_in_order(pacer, recorder, timer,
+                                                           ProgressLine(timer) if progress else None))
         finally:
-            rows = writer.close()
             link.close()
-    record.update(status=status, reason=reason, last_tick=last_tick, rows=rows,
-                  timing=loop.timer.summary() | {"overruns": loop.overruns})
+    record.update(status=status, reason=reason, last_tick=last_tick, rows=recorder.rows,
+                  timing=timer.summary() | {"overruns": pacer.overruns if pacer else 0})
     write_run_json(out_dir, record)
     exit_code = 0 if status == "completed" else 130 if reason == "interrupted" else 1
     return RunOutcome(out_dir, status, reason, last_tick, exit_code)
+
+
+def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, timer: TickTimer,
+              progress: ProgressLine | None) -> tuple[LoopObserver, ...]:
+    """The run's observers in the order they are notified: the pacer's sleep ends a tick
+    before its row is written (an interrupted sleep leaves no row of a tick not completed),
+    the timer notes the tick's end after both, the progress line reads the timer."""
+    return tuple(o for o in (pacer, recorder, timer, progress) if o is not None)
 
 
 def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
@@ -119,111 +118,3 @@ def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
     except KeyError as err:
         raise PlantParameterError(f"{Path(fmu_path).name} has no parameter {err} "
                                   "(plant.parameters)") from None
-
-
-class _Lockstep:
-    """The per-tick loop of one run, wired once from the plant and controller ports.
-
-    One row buffer holds a tick's values in column order (plant outputs,
-    trajectory, commands, diagnostics); the plant reads its outputs into it,
-    the sensor frame is packed from it, the command frame unpacked into it,
-    the plant's commanded inputs set from it and the row appended from it: a
-    tick copies each value once or twice and allocates little beyond the two
-    payloads.
-    """
-
-    def __init__(self, scenario: Scenario, plant: FmuPlant, link: ControllerLink, realtime: bool):
-        self.scenario, self.plant, self.link, self.realtime = scenario, plant, link, realtime
-        self.dt = scenario.step_size
-        self.trajectory = ReferenceTrajectory(
-            [TrajectoryStep(**s.model_dump()) for s in scenario.trajectory.steps],
-            scenario.trajectory.tau, self.dt)
-        self.sensors = signals(plant.output_names, plant.units, plant.descriptions) \
-            + trajectory_signals()
-        plant_inputs = signals(plant.input_names, plant.units, plant.descriptions)
-        self.ports = self._handshake(plant_inputs)
-        commands = tuple(plant_inputs[i] for i in selector(plant_inputs, self.ports.outputs))
-        self.columns = self.sensors + commands + tuple(
-            Signal(f"diag.{s.name}", s.unit, s.description) for s in self.ports.diagnostics)
-        self.row = np.zeros(len(self.columns), dtype="<f8")
-        n_plant, n_sensors = len(plant.output_names), len(self.sensors)
-        plant.bind_outputs(self.row[:n_plant])
-        self.reference = self.row[n_plant:n_sensors]
-        plant.bind_commands([s.name for s in commands], self.row[n_sensors:n_sensors + len(commands)])
-        self.sensor_frame = SensorFrame(n_sensors, self.row[:n_sensors])
-        self.command_frame = CommandFrame(len(self.columns) - n_sensors, self.row[n_sensors:])
-        self.timer = TickTimer(scenario.n_ticks, self.dt)
-        self.overruns = 0
-
-    def _handshake(self, plant_inputs: tuple[Signal, ...]) -> handshake.ControllerPorts:
-        c = self.scenario.controller
-        self.link.channel.send(handshake.request(c.name, c.params, self.dt, self.sensors, plant_inputs))
-        ports = handshake.parse_reply(self.link.channel.recv(HANDSHAKE_TIMEOUT_S))
-        handshake.check_ports(ports, self.sensors, plant_inputs)
-        return ports
-
-    def run(self, writer: ResultWriter, progress: bool) -> tuple[str, str, int]:
-        """``(status, reason, last completed tick)``."""
-        tick, last = -1, -1       # the tick in progress, the last one whose row is written
-        plant, channel, row, n_ticks = self.plant, self.link.channel, self.row, self.scenario.n_ticks
-        sensor_frame, command_frame, clock = self.sensor_frame, self.command_frame, time.perf_counter_ns
-        wall_start, next_report = time.perf_counter(), 0.0
-        timeout = self.scenario.bus.timeout
-        self.timer.start()
-        try:
-            for tick in range(n_ticks):
-                if tick % TRAJECTORY_BLOCK == 0:
-                    references = self.trajectory.block(min(TRAJECTORY_BLOCK, n_ticks - tick))
-                plant.read_outputs()
-                self.reference[:] = references[tick % TRAJECTORY_BLOCK]
-                payload = sensor_frame.encode(tick)
-                t0 = clock()
-                channel.send(payload)
-                reply = channel.recv(timeout)
-                t1 = clock()
-                compute_ns = command_frame.decode(reply, tick)
-                plant.write_commands()
-                plant.step(tick)
-                t2 = clock()
-                writer.append(tick, row)
-                last = tick
-                if self.realtime:
-                    self._pace(wall_start, tick)
-                self.timer.record(t2 - t1, t1 - t0, compute_ns)
-                if progress and time.perf_counter() >= next_report:
-                    next_report = time.perf_counter() + 0.5
-                    self._report(tick)
-            self._end_session()
-            return "completed", "", last
-        except KeyboardInterrupt:
-            return "aborted", "interrupted", last
-        except FrameError as err:
-            return "aborted", f"tick {tick}: {err}", last
-        except PlantError as err:
-            return "aborted", str(err), last
-        except TransportTimeout:
-            return "aborted", (f"tick {tick}: no command frame within {timeout:g} s: "
-                               f"{self.link.failure()}"), last
-        except TransportError as err:
-            return "aborted", f"tick {tick}: {err}", last
-        finally:
-            if progress:
-                sys.stderr.write("\n")
-
-    def _end_session(self) -> None:
-        self.link.channel.send(END_OF_RUN)
-        self.link.channel.recv(self.scenario.bus.timeout)
-
-    def _pace(self, wall_start: float, tick: int) -> None:
-        target = wall_start + (tick + 1) * self.dt
-        lag = target - time.perf_counter()
-        if lag > 0:
-            time.sleep(lag)
-        else:
-            self.overruns += 1
-
-    def _report(self, tick: int) -> None:
-        t = (tick + 1) * self.dt
-        sys.stderr.write(f"\r  t = {t:8.3f} / {self.scenario.duration:g} s   "
-                         f"RTF {self.timer.rtf_total():6.1f}")
-        sys.stderr.flush()

@@ -5,7 +5,8 @@ outputs at t, reference trajectory at t), the commands the controller
 returned for it (applied over [t, t + dt)) and the controller's diagnostics.
 Columns: ``tick``, ``time``, then the signals; each field's Parquet metadata
 holds its ``unit`` and ``description``. Rows are buffered and written one row
-group at a time, so a run that stops part-way keeps every completed tick.
+group at a time, so a run that stops part-way keeps every completed tick
+(``ResultRecorder``, the loop observer, closes the file when the loop ends).
 
 A row group is handed to Arrow without per-column conversion (``pa.array`` of
 a NumPy array costs ~35 us per column, ``from_buffers`` ~2 us) and written
@@ -74,6 +75,26 @@ class ResultWriter:
         if self._csv:
             self._csv.close()
         return self.rows_written
+
+
+class ResultRecorder:
+    """The loop observer that writes the results: a ``ResultWriter`` from the loop's start to
+    its end; ``rows`` is the number of rows written once it has ended."""
+
+    def __init__(self, out_dir: Path, row_group_ticks: int = 1000, csv: bool = False):
+        self.out_dir, self.row_group_ticks, self.csv = Path(out_dir), row_group_ticks, csv
+        self.rows = 0
+
+    def start(self, columns: Sequence[Signal], dt: float, n_ticks: int) -> None:
+        self._writer = ResultWriter(self.out_dir, columns, dt, self.row_group_ticks, self.csv)
+        self._append = self._writer.append
+
+    def tick(self, tick: int, row: np.ndarray, plant_ns: int, round_trip_ns: int,
+             controller_ns: int) -> None:
+        self._append(tick, row)
+
+    def end(self, status: str, reason: str, last_tick: int) -> None:
+        self.rows = self._writer.close()
 
 
 def _arrow(values: np.ndarray, kind: pa.DataType) -> pa.Array:

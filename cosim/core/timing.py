@@ -1,4 +1,4 @@
-"""Wall-time accounting of a lockstep run.
+"""Wall-time accounting of a lockstep run: the tick timer, a loop observer.
 
 Per tick (nanoseconds):
 
@@ -13,6 +13,9 @@ Per tick (nanoseconds):
   the row, this accounting; with ``--realtime`` also the pacing sleep): the
   tick's share of the loop's wall time less the three above.
 
+The tick's end is when the timer is notified: the observers notified before
+it (the result writer, the realtime pacer) count as orchestrator time.
+
 The summary gives p50 / p99 / max in microseconds for each, the total
 real-time factor (simulated time over the wall time of the tick loop, from
 ``start``) and a rolling one per simulated second.
@@ -21,27 +24,36 @@ real-time factor (simulated time over the wall time of the tick loop, from
 from __future__ import annotations
 
 import time
+from typing import Sequence
 
 import numpy as np
+
+from controller.signals import Signal
 
 PARTS = ("plant", "bus", "controller", "orchestrator")
 
 
 class TickTimer:
-    def __init__(self, n_ticks: int, dt: float):
-        self.dt = dt
+    def __init__(self) -> None:
+        self.start((), 0.0, 0)      # empty until the loop starts it
+
+    def start(self, columns: Sequence[Signal], dt: float, n_ticks: int) -> None:
+        """Room for ``n_ticks`` and the clock of the tick loop started (the session set-up
+        before it does not count)."""
+        self.dt, self.count = dt, 0
         self._plant_ns = np.zeros(n_ticks, dtype=np.int64)
         self._round_trip_ns = np.zeros(n_ticks, dtype=np.int64)
         self._controller_ns = np.zeros(n_ticks, dtype=np.int64)
         self._tick_end_ns = np.zeros(n_ticks, dtype=np.int64)
         self._start_ns = time.perf_counter_ns()
-        self.count = 0
 
-    def start(self) -> None:
-        """Start the clock of the tick loop (the session set-up before it does not count)."""
-        self._start_ns = time.perf_counter_ns()
+    @property
+    def start_s(self) -> float:
+        """When the tick loop started, on the ``time.perf_counter`` clock (s)."""
+        return self._start_ns * 1e-9
 
-    def record(self, plant_ns: int, round_trip_ns: int, controller_ns: int) -> None:
+    def tick(self, tick: int, row: np.ndarray, plant_ns: int, round_trip_ns: int,
+             controller_ns: int) -> None:
         """One tick's durations (the bus share, the round trip less the compute time, is taken
         in ``summary``): element stores only, no conversion per tick."""
         k = self.count
@@ -50,6 +62,9 @@ class TickTimer:
         self._controller_ns[k] = controller_ns
         self._tick_end_ns[k] = time.perf_counter_ns()
         self.count = k + 1
+
+    def end(self, status: str, reason: str, last_tick: int) -> None:
+        pass
 
     def rtf_total(self) -> float:
         """Simulated time over the loop's wall time up to the end of the last recorded tick
