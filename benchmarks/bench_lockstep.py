@@ -3,14 +3,14 @@
 For each transport, in one run: a lockstep run of ``scenarios/rover_openloop.toml``
 (RoverPlant with the ``openloop`` controller in its own process; ``--plant rig``
 for ``scenarios/rig_openloop.toml``) whose per-tick bus time (round trip less
-the controller side's time; ``cosim.timing``) is read from its ``run.json``, then the raw
+the controller side's time; ``cosim.core.timing``) is read from its ``run.json``, then the raw
 ping-pong floor between two Python processes (``bench_transport_floor``:
 pyzmq REQ/REP, plain UDP sockets blocking or busy-polled, two shared-memory
 counters) with the run's own frame sizes (``run.json`` ``frame_bytes``; the
 rover's are 1088 bytes up, 64 down with the openloop controller). UDP runs twice, with ``bus.udp_poll``
 block and busy, each beside its own floor (``udp`` selects both). Reported:
 floor and bus medians and p99 (us), their ratio (the issue's bar: <= 1.5),
-plant step, controller-side and orchestrator medians (``cosim.timing``: the
+plant step, controller-side and orchestrator medians (``cosim.core.timing``: the
 four add up to the tick), and ``rtf_total``. Nothing is
 pinned to a CPU, in both measurements alike.
 

@@ -13,7 +13,7 @@ the dissertation's fixed step, 0.25 ms the FMU's default):
   ``fmi2DoStep`` and setting the inputs every tick, reading nothing: what a
   simulation of the rig costs;
 - ``tick``: the orchestrator's per-tick cost, set all inputs, doStep, read all
-  outputs through ``cosim.plant.FmuPlant`` (median and p99; RTF from the
+  outputs through ``cosim.core.plant.FmuPlant`` (median and p99; RTF from the
   median). Reading the outputs through fmpy/numpy costs several us per tick
   by itself, so this RTF is bounded well below the model's.
 

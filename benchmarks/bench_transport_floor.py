@@ -1,4 +1,4 @@
-"""Round-trip floor of each transport, raw and through cosim.transport's channels.
+"""Round-trip floor of each transport, raw and through cosim.core.transport's channels.
 
 Two Python processes ping-pong a request and a reply payload (by default of
 the RoverPlant lockstep frames' sizes with the openloop controller, 1088 and 64 bytes): this process is the
@@ -6,7 +6,7 @@ client and times each send + receive; the server (it copies each request out
 and sends the reply) is this script started again with ``--serve``. "raw" is the least a transport can do from
 Python (pyzmq REQ/REP; plain UDP sockets, blocking or busy-polled; two spinning
 counters in shared memory); "channel" is the same traffic through
-``cosim.transport.listen``/``connect``. Both run in the same invocation,
+``cosim.core.transport.listen``/``connect``. Both run in the same invocation,
 alternating (raw, channel, raw, channel, ...; ``--repeat``), so the ratio
 channel/raw is what to compare across machines (these machines are shared
 and noisy).
@@ -187,7 +187,7 @@ def zmq_address(endpoint: str) -> str:
     return endpoint.replace("zmq+", "", 1)
 
 
-# ----------------------------------------------------------------- through cosim.transport
+# ----------------------------------------------------------------- through cosim.core.transport
 
 def channel_serve(endpoint: str, total: int, request: bytes, reply: bytes) -> None:
     with listen(endpoint) as channel:

@@ -3,7 +3,7 @@
 ``build_report(run_dirs, out_dir)`` writes ``out_dir/index.html`` with the
 figure set of the dissertation's Chapter 5 for the runs given (PNG images
 embedded as base64, no external files, no scripts), each run in its own colour
-with its controller in the legend, and a metrics table (``cosim.metrics``)
+with its controller in the legend, and a metrics table (``cosim.analysis.metrics``)
 with a column per run beside what the dissertation reports
 (``shared/notes/thesis-scenarios.md``). ``format_headline`` prints the same
 headline table for a terminal.

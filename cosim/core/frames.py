@@ -10,9 +10,9 @@ Command frame (controller -> orchestrator)::
 
 ``compute_ns`` is the controller side's time for the frame, decoding it,
 stepping the controller and filling the answer's values, as that side measured
-it (for the timing split, ``cosim.timing``; it never enters the results). An empty payload in either direction ends the run.
+it (for the timing split, ``cosim.core.timing``; it never enters the results). An empty payload in either direction ends the run.
 The signal names, units and order of both frames are fixed by the handshake
-(``cosim.handshake``).
+(``cosim.core.handshake``).
 
 A frame object owns no payload: it packs the header in front of its value
 buffer (``values``; its own, or a caller's array such as a slice of a result

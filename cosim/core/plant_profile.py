@@ -15,7 +15,7 @@ plant model adds is a ``PlantProfile``, looked up by the scenario's
   refuses a start pose.
 
 Profiles register through the entry-point group ``rover_cosim.plant_profiles``
-(``ModelName = "module:PROFILE"``; the project's own in ``cosim.rover.profiles``),
+(``ModelName = "module:PROFILE"``, the project's own in ``pyproject.toml``),
 so a new plant needs no edit here. A model without a profile gets
 ``PlantProfile()``: no seed parameter, its parameters as given, no start pose.
 """

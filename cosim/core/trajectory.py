@@ -1,4 +1,4 @@
-"""The rover-level reference trajectory y* = (v_x*, v_y*, w_z*) and its derivatives.
+"""The planar chassis-velocity reference trajectory y* = (v_x*, v_y*, w_z*) and its derivatives.
 
 The raw trajectory is a sequence of steps (values held from given times). Each
 channel passes through four identical first-order lags with time constant tau,
