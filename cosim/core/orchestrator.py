@@ -1,0 +1,120 @@
+"""A run of a scenario: the plant and the controller in lockstep, its observers, ``run.json``.
+
+``run_scenario`` resolves the plant's start parameters (the scenario's, its
+plant profile's seed and start state, the controller's), opens the plant and
+the controller session, and runs the lockstep loop (``cosim.core.lockstep``)
+with its observers: the result writer, the tick timer, with ``--realtime`` the
+pacer and on a terminal the progress line. ``run.json`` records the set-up
+before the loop and the outcome after it; a run that fails part-way keeps
+every completed tick and records why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt_
+from pathlib import Path
+
+from controller import registry
+
+from . import handshake
+from .controller_link import ControllerLink
+from .lockstep import Lockstep
+from .observer import LoopObserver
+from .plant import FmuPlant, PlantParameterError
+from .plant_profile import plant_profile
+from .progress import ProgressLine
+from .provenance import provenance
+from .realtime import RealtimePacer
+from .results import ResultRecorder, write_run_json
+from .scenario import Scenario
+from .timing import TickTimer
+from .transport import TransportError
+
+
+@dataclasses.dataclass
+class RunOutcome:
+    out_dir: Path
+    status: str          # "completed" or "aborted"
+    reason: str
+    last_tick: int       # last completed tick, -1 if none
+    exit_code: int       # 0 completed, 1 aborted, 130 interrupted
+
+
+def default_out_dir(scenario: Scenario) -> Path:
+    stamp = dt_.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("results") / f"{scenario.name}-{scenario.controller.name}-{stamp}"
+
+
+def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport: str | None = None,
+                 attach: str | None = None, realtime: bool = False,
+                 progress: bool = False, scenario_file: str | None = None) -> RunOutcome:
+    """Run ``scenario`` against the plant FMU ``fmu_path``; results into ``out_dir``.
+
+    Raises ``handshake.HandshakeError`` or a ``TransportError`` when the session
+    cannot be opened (``run.json`` then says so); every later failure ends the
+    run with status ``aborted``, its reason and the last completed tick.
+    """
+    transport = transport or scenario.bus.transport
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    record = {"scenario": scenario.model_dump(mode="json"), "scenario_file": scenario_file,
+              "transport": transport, "status": "running", "reason": "", "last_tick": -1,
+              "ticks_planned": scenario.n_ticks, "metrics": {}}
+    parameters = start_parameters(scenario, fmu_path)
+    record["plant_parameters"] = parameters
+    with FmuPlant(fmu_path, scenario.step_size, parameters) as plant:
+        record.update(provenance(fmu_path, plant.guid))
+        write_run_json(out_dir, record)
+        link = None
+        try:
+            link = ControllerLink(transport, scenario.controller.name, attach, scenario.bus.udp_poll)
+            loop = Lockstep(scenario, plant, link)
+        except (handshake.HandshakeError, TransportError) as err:
+            record.update(status="aborted", reason=f"session not opened: {err}")
+            write_run_json(out_dir, record)
+            if link is not None:
+                link.close()
+            raise
+        record["frame_bytes"] = {"sensor": loop.sensor_frame.nbytes,
+                                 "command": loop.command_frame.nbytes}
+        recorder = ResultRecorder(out_dir, scenario.output.row_group_ticks, scenario.output.csv)
+        timer = TickTimer()
+        pacer = RealtimePacer(timer) if realtime else None
+        try:
+            status, reason, last_tick = loop.run(_in_order(pacer, recorder, timer,
+                                                           ProgressLine(timer) if progress else None))
+        finally:
+            link.close()
+    record.update(status=status, reason=reason, last_tick=last_tick, rows=recorder.rows,
+                  timing=timer.summary() | {"overruns": pacer.overruns if pacer else 0})
+    write_run_json(out_dir, record)
+    exit_code = 0 if status == "completed" else 130 if reason == "interrupted" else 1
+    return RunOutcome(out_dir, status, reason, last_tick, exit_code)
+
+
+def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, timer: TickTimer,
+              progress: ProgressLine | None) -> tuple[LoopObserver, ...]:
+    """The run's observers in the order they are notified: the pacer's sleep ends a tick
+    before its row is written (an interrupted sleep leaves no row of a tick not completed),
+    the timer notes the tick's end after both, the progress line reads the timer."""
+    return tuple(o for o in (pacer, recorder, timer, progress) if o is not None)
+
+
+def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
+    """The scenario's plant parameters (its seed in the plant profile's seed parameter), those
+    the controller needs set over them, and the start values of the start pose when there is
+    one (the plant profile's start state)."""
+    profile = plant_profile(scenario.plant.model)
+    parameters = dict(scenario.plant.parameters)
+    if profile.seed_parameter is not None:
+        parameters.setdefault(profile.seed_parameter, float(scenario.seed))
+    parameters.update(registry.controller_class(scenario.controller.name).plant_parameters)
+    start = scenario.plant.start
+    if start is None:
+        return parameters
+    try:
+        return profile.start_state(fmu_path, start.x, start.y, start.yaw, parameters)
+    except KeyError as err:
+        raise PlantParameterError(f"{Path(fmu_path).name} has no parameter {err} "
+                                  "(plant.parameters)") from None
