@@ -68,7 +68,7 @@ def sensors(n: int, width: int, layout: str) -> np.ndarray:
 
 
 def step_ns(controller: Controller, params: dict, u: np.ndarray) -> np.ndarray:
-    controller.reset(params, 1e-3)
+    controller.reset(controller.Parameters(**params), 1e-3)
     clock = time.perf_counter_ns
     samples = np.empty(len(u), dtype=np.int64)
     for tick, row in enumerate(u):

@@ -25,7 +25,7 @@ condition number of G_a, the allocation residual and the integrator hold flags.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Literal
 
 import numpy as np
 
@@ -37,9 +37,11 @@ from .derivative_filter import DerivativeFilter
 from .drive_force_observer import DEFAULT_OMEGA, DriveForceObserver
 from . import kinematics
 from .normal_force_estimate import estimate_normal_forces
+from .parameters import ControllerParameters, Flag, count, parameter, real, vector3
 from .registry import register
 from .rover_level import K_R0, K_RI, TERM_NAMES, WINDUP_THRESHOLD, RoverLevelController
 from .signals import Signal
+from .traction_optimizer import DEFAULT_TAU, DEFAULT_UPDATE_EVERY
 from .wheel_level import WheelLevelController
 
 WHEELS = range(1, 7)
@@ -79,30 +81,53 @@ def _diagnostic_signals() -> tuple[Signal, ...]:
 DIAGNOSTICS = _diagnostic_signals()
 
 
+class Atc2Parameters(ControllerParameters):
+    """ATC2's parameters; the defaults are the dissertation's controller (Table 5.2)."""
+    optimize: Flag = parameter(True, "optimize the null-space forces rho for traction (4.47); "
+                               "false allocates least squares (rho = 0)")
+    update_every: count(ge=1) = parameter(DEFAULT_UPDATE_EVERY, "ticks between two solutions "
+                                          "of (4.47) (N)", "1")
+    rho_tau: real(ge=0) = parameter(DEFAULT_TAU, "time constant of the lag from one rho* to the "
+                                    "next (0 passes rho* through)", "s")
+    solver: Literal["closed-form", "scipy"] = parameter(
+        "closed-form", "solver of (4.47): the closed form (the 1 kHz path) or scipy's trust-exact")
+    k_r0: vector3(ge=0) = parameter(tuple(K_R0.tolist()), "output-error gain k_r,0 of (4.23) "
+                                    "per axis (F_x, F_y, T_z), Table 5.2", "1/s")
+    k_rI: vector3(ge=0) = parameter(tuple(K_RI.tolist()), "integrator gain k_r,I of (4.23) "
+                                    "per axis (F_x, F_y, T_z), Table 5.2", "1/s2")
+    windup_threshold: vector3(gt=0) = parameter(
+        tuple(WINDUP_THRESHOLD.tolist()), "anti-windup: the integrator holds while desired and "
+        "achieved rover force differ by more (F_x, F_y, T_z; not in the dissertation)", "N, N, N.m")
+    force_filter_omega: real(gt=0) = parameter(50.0, "frequency of the wheel-force trajectory "
+                                               "filter (Section 4.5)", "rad/s")
+    velocity_filter_omega: real(gt=0) = parameter(50.0, "frequency of the contact-point "
+                                                  "velocity differentiator (Section 4.6)", "rad/s")
+    drive_force_observer: Flag = parameter(False, "correct the modelled longitudinal contact "
+                                           "forces by the drive-force observer (3.27); not in "
+                                           "the dissertation")
+    observer_omega: real(gt=0) = parameter(DEFAULT_OMEGA, "frequency of the drive-force "
+                                           "observer's filter", "rad/s")
+
+
 @register("atc2")
 class Atc2Controller(Controller):
     inputs = SENSORS
     outputs = COMMANDS
     diagnostics = DIAGNOSTICS
     plant_parameters = {"drive_mode": 0, "steer_mode": 0}   # torque commands
+    Parameters = Atc2Parameters
 
-    def reset(self, params: Mapping[str, Any], dt: float) -> None:
-        """Parameters (all optional): ``optimize`` (bool, rho = 0 when false), ``update_every``
-        (ticks), ``rho_tau`` (s), ``solver`` ("closed-form" or "scipy", for (4.47)), ``k_r0``, ``k_rI`` (3,), ``windup_threshold`` (N, N, N m),
-        ``force_filter_omega`` and ``velocity_filter_omega`` (rad/s, Section 4.5/4.6 filters),
-        ``drive_force_observer`` (bool, default false: the dissertation's ATC2; true corrects the
-        modelled longitudinal forces by ``drive_force_observer``) and ``observer_omega`` (rad/s)."""
+    def reset(self, params: Atc2Parameters, dt: float) -> None:
         self.dt = dt
-        self.rover = RoverLevelController(params.get("k_r0", K_R0), params.get("k_rI", K_RI),
-                                          windup_threshold=params.get("windup_threshold", WINDUP_THRESHOLD))
-        self.allocation = Allocation(dt, int(params.get("update_every", 100)),
-                                     float(params.get("rho_tau", 0.1)), bool(params.get("optimize", True)),
-                                     str(params.get("solver", "closed-form")))
+        self.rover = RoverLevelController(params.k_r0, params.k_rI,
+                                          windup_threshold=params.windup_threshold)
+        self.allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize,
+                                     params.solver)
         self.wheels = WheelLevelController()
-        self.force_filter = DerivativeFilter(float(params.get("force_filter_omega", 50.0)), dt)
-        self.velocity_filter = DerivativeFilter(float(params.get("velocity_filter_omega", 50.0)), dt)
-        self.observer = (DriveForceObserver(dt, float(params.get("observer_omega", DEFAULT_OMEGA)))
-                         if bool(params.get("drive_force_observer", False)) else None)
+        self.force_filter = DerivativeFilter(params.force_filter_omega, dt)
+        self.velocity_filter = DerivativeFilter(params.velocity_filter_omega, dt)
+        self.observer = (DriveForceObserver(dt, params.observer_omega)
+                         if params.drive_force_observer else None)
         self._bias = None
         self._u_tilde = None
         self._diagnostics = np.zeros(len(DIAGNOSTICS))

@@ -2,8 +2,10 @@
 
 A controller is a discrete-time system stepped once per tick (t = tick * dt):
 
-* ``reset(params, dt)`` configures it for a run and returns nothing; after it,
-  the ports are fixed:
+* ``Parameters``: its parameters, a ``controller.parameters.ControllerParameters``
+  model (name, type, unit, default, range, description of each; unknown names refused);
+* ``reset(params, dt)`` configures it for a run from validated ``Parameters`` and
+  returns nothing; after it, the ports are fixed:
 * ``inputs``: the signals it reads, a subset of what the orchestrator offers
   (plant sensor outputs and the reference trajectory, see ``cosim.frames``);
 * ``outputs``: the commands it writes, each the name of a plant input;
@@ -22,26 +24,27 @@ plant's servo modes); the orchestrator sets them over the scenario's.
 from __future__ import annotations
 
 import abc
-from typing import Any, ClassVar, Mapping
+from typing import ClassVar, Mapping
 
 import numpy as np
 
+from .parameters import ControllerConfigError, ControllerParameters
 from .signals import Signal
 
-
-class ControllerConfigError(ValueError):
-    """A controller parameter is missing or invalid (message names it)."""
+__all__ = ["Controller", "ControllerConfigError"]
 
 
 class Controller(abc.ABC):
+    Parameters: ClassVar[type[ControllerParameters]] = ControllerParameters
     inputs: tuple[Signal, ...] = ()
     outputs: tuple[Signal, ...] = ()
     diagnostics: tuple[Signal, ...] = ()
     plant_parameters: ClassVar[Mapping[str, float]] = {}
 
     @abc.abstractmethod
-    def reset(self, params: Mapping[str, Any], dt: float) -> None:
-        """Configure for a run with step ``dt`` (s) and fix the ports."""
+    def reset(self, params: ControllerParameters, dt: float) -> None:
+        """Configure for a run from ``params`` (an instance of ``Parameters``) with step
+        ``dt`` (s) and fix the ports."""
 
     @abc.abstractmethod
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:

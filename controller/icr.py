@@ -18,13 +18,12 @@ limit (``i_limit``) and the error would push it further.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
-
 import numpy as np
 
 from . import kinematics
 from .base import Controller
 from .bb2_geometry import WHEEL_RADIUS
+from .parameters import ControllerParameters, parameter, vector3
 from .registry import register
 from .signals import Signal
 
@@ -60,6 +59,14 @@ def steering_and_rates(v: np.ndarray, last_delta: np.ndarray,
     return np.where(standing, last_delta, delta), np.where(standing, 0.0, omega)
 
 
+class IcrParameters(ControllerParameters):
+    """The PI of (5.4) per channel (v_x, v_y, w_z); the defaults are Table 5.2."""
+    k_p: vector3(ge=0) = parameter(DEFAULT_K_P, "proportional gain k_icr,P of (5.4)", "1")
+    k_i: vector3(ge=0) = parameter(DEFAULT_K_I, "integral gain k_icr,I of (5.4)", "1/s")
+    i_limit: vector3(ge=0) = parameter(DEFAULT_I_LIMIT, "bound of the integral term "
+                                       "k_icr,I int(y* - y) dt (anti-windup)", "m/s, m/s, rad/s")
+
+
 @register("icr")
 class IcrController(Controller):
     inputs = SENSORS
@@ -67,12 +74,13 @@ class IcrController(Controller):
     diagnostics = tuple(Signal(f"icr.{term}.{name}", unit) for term in TERMS
                         for name, unit in CHANNELS)
     plant_parameters = {"drive_mode": 1, "steer_mode": 1}   # commands go to the in-plant servos
+    Parameters = IcrParameters
 
-    def reset(self, params: Mapping[str, Any], dt: float) -> None:
+    def reset(self, params: IcrParameters, dt: float) -> None:
         self.dt = dt
-        self.k_p = np.asarray(params.get("k_p", DEFAULT_K_P), dtype=float)
-        self.k_i = np.asarray(params.get("k_i", DEFAULT_K_I), dtype=float)
-        self.i_limit = np.asarray(params.get("i_limit", DEFAULT_I_LIMIT), dtype=float)
+        self.k_p = np.asarray(params.k_p, dtype=float)
+        self.k_i = np.asarray(params.k_i, dtype=float)
+        self.i_limit = np.asarray(params.i_limit, dtype=float)
         self.integral = np.zeros(3)          # int (y* - y) dt
         self.delta = np.zeros(6)
         self._terms = np.zeros(9)

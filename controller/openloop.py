@@ -12,28 +12,52 @@ controller reads no sensors; its only diagnostic is none.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Annotated
 
 import numpy as np
+from pydantic import AfterValidator, Field, ValidationInfo, field_validator
 
-from .base import Controller, ControllerConfigError
+from .base import Controller
+from .parameters import ControllerParameters, parameter, real
 from .registry import register
 from .signals import Signal
 
 
+def _increasing_times(schedule: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    if any(b[0] <= a[0] for a, b in zip(schedule, schedule[1:])):
+        raise ValueError("times must increase")
+    return schedule
+
+
+Schedule = Annotated[list[tuple[real(), real()]], Field(min_length=1), AfterValidator(_increasing_times)]
+"""[[t, value], ...]: the value holds from t (s) until the next entry."""
+
+
+class OpenLoopParameters(ControllerParameters):
+    commands: dict[str, Schedule] = Field(
+        min_length=1, description="plant input -> [[t, value], ...], piecewise constant from t "
+        "(s), 0 before the first t", json_schema_extra={"unit": "s, unit of the input"})
+    units: dict[str, str] = parameter({}, "plant input -> its unit, checked against the plant's")
+
+    @field_validator("units")
+    @classmethod
+    def _units_of_commands(cls, units: dict[str, str], info: ValidationInfo) -> dict[str, str]:
+        unknown = [name for name in units if name not in info.data.get("commands", units)]
+        if unknown:
+            raise ValueError(f"{', '.join(unknown)}: not in commands")
+        return units
+
+
 @register("openloop")
 class OpenLoop(Controller):
+    Parameters = OpenLoopParameters
 
-    def reset(self, params: Mapping[str, Any], dt: float) -> None:
-        commands = params.get("commands")
-        if not isinstance(commands, Mapping) or not commands:
-            raise ControllerConfigError("openloop: params.commands must map plant inputs to "
-                                        "[[t, value], ...] lists")
-        units = params.get("units", {})
-        self.outputs = tuple(Signal(name, units.get(name, "")) for name in commands)
+    def reset(self, params: OpenLoopParameters, dt: float) -> None:
+        self.outputs = tuple(Signal(name, params.units.get(name, "")) for name in params.commands)
         self._changes: dict[int, list[tuple[int, float]]] = {}  # tick -> [(output, value)]
-        for i, (name, schedule) in enumerate(commands.items()):
-            for tick, value in zip(*_schedule(name, schedule, dt)):
+        for i, schedule in enumerate(params.commands.values()):
+            table = np.asarray(schedule, dtype=float)
+            for tick, value in zip(np.round(table[:, 0] / dt).astype(np.int64), table[:, 1]):
                 self._changes.setdefault(int(tick), []).append((i, float(value)))
         self._y = np.zeros(len(self.outputs))
 
@@ -42,16 +66,3 @@ class OpenLoop(Controller):
         for i, value in self._changes.get(tick, ()):
             self._y[i] = value
         return self._y.copy()
-
-
-def _schedule(name: str, schedule: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        table = np.asarray(schedule, dtype=float)
-    except (TypeError, ValueError):
-        table = None
-    if table is None or table.ndim != 2 or table.shape[1] != 2 or len(table) == 0:
-        raise ControllerConfigError(f"openloop: params.commands.{name}: {schedule!r} is not a "
-                                    "list of [t, value] pairs")
-    if np.any(np.diff(table[:, 0]) <= 0):
-        raise ControllerConfigError(f"openloop: params.commands.{name}: times must increase")
-    return np.round(table[:, 0] / dt).astype(np.int64), table[:, 1]

@@ -74,6 +74,22 @@ def _serve(args: argparse.Namespace) -> int:
         return serve(channel, ControllerSession(serves=args.controller))
 
 
+def _params(args: argparse.Namespace) -> int:
+    from controller import registry
+    from controller.parameters import parameter_table
+    if args.name not in registry.available():
+        print(f"rover-cosim: error: unknown controller {args.name!r} "
+              f"(known: {', '.join(registry.available())})", file=sys.stderr)
+        return 2
+    rows = [("name", "type", "unit", "default", "range", "description")] + [
+        (p.name, p.type, p.unit, p.default, p.range, p.description)
+        for p in parameter_table(registry.controller_class(args.name).Parameters)]
+    widths = [max(len(row[i]) for row in rows) for i in range(5)]
+    for row in rows:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)) + "  " + row[5])
+    return 0
+
+
 def _report(args: argparse.Namespace) -> int:
     from .metrics import read_record, store_metrics
     from .report import build_report, format_headline, run_label
@@ -173,6 +189,10 @@ def _parser() -> argparse.ArgumentParser:
     serve.add_argument("--endpoint", required=True,
                        help="zmq+tcp://HOST:PORT, zmq+ipc://PATH, udp://HOST:PORT or shm://NAME")
     serve.set_defaults(run=_serve)
+    params = csub.add_parser("params", help="list a controller's parameters (controller.params): "
+                             "name, type, unit, default, range, description")
+    params.add_argument("name", help="controller name")
+    params.set_defaults(run=_params)
     return parser
 
 

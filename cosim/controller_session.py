@@ -5,6 +5,12 @@ handshake (creates and resets the controller, checks its ports against the
 offered signals), then one command frame per sensor frame, until the
 end-of-run message. ``serve`` runs a session over a bus channel in the
 controller's own process; the ``inproc`` transport calls ``handle`` directly.
+
+A controller that fails does not take the session down: invalid parameters
+(``controller atc2: params.solver: 'foo': ...``) or an exception in ``reset``
+(``controller atc2: reset: ...``) become the handshake's error reply, an
+exception in ``step`` (``controller atc2: step: ValueError: ...``) the error
+frame of that tick (``cosim.frames``); either ends the session.
 """
 
 from __future__ import annotations
@@ -13,7 +19,8 @@ import os
 import time
 
 from controller import registry
-from controller.base import ControllerConfigError
+from controller.base import Controller, ControllerConfigError
+from controller.parameters import validate_parameters
 from controller.signals import selector
 
 from . import handshake
@@ -21,12 +28,16 @@ from .frames import END_OF_RUN, CommandFrame, SensorFrame
 
 
 class ControllerSession:
-    """One session; ``serves`` pins the controller name a handshake may ask for."""
+    """One session; ``serves`` pins the controller name a handshake may ask for.
+
+    ``failure`` is the one line that ended the session early, else empty."""
 
     def __init__(self, serves: str | None = None):
         self.serves = serves
         self.controller = None
         self.finished = False
+        self.failure = ""
+        self.name = ""
 
     def handle(self, payload: bytes) -> bytes:
         if self.controller is None:
@@ -36,27 +47,34 @@ class ControllerSession:
             return END_OF_RUN
         start = time.perf_counter_ns()
         tick = self._sensor.decode(payload)
-        self._outputs[:] = self.controller.step(tick, self._sensor.values[self._select])
-        if self._diagnostics.size:
-            self._diagnostics[:] = self.controller.diagnostic_values()
+        try:
+            self._outputs[:] = self.controller.step(tick, self._sensor.values[self._select])
+            if self._diagnostics.size:
+                self._diagnostics[:] = self.controller.diagnostic_values()
+        except Exception as err:        # any failure of the controller's code ends the run
+            return self._command.encode_error(tick, self._fail("step", err))
         compute_ns = time.perf_counter_ns() - start
         return self._command.encode(tick, compute_ns)
 
     def _open(self, payload: bytes) -> bytes:
         try:
             request = handshake.parse_request(payload)
-            if self.serves is not None and request["controller"] != self.serves:
-                raise handshake.HandshakeError(
-                    f"this process serves controller {self.serves!r}, the orchestrator asks "
-                    f"for {request['controller']!r}")
-            controller = registry.create(request["controller"])
-            controller.reset(request["params"], float(request["dt"]))
-            ports = handshake.ControllerPorts(controller.inputs, controller.outputs,
-                                              controller.diagnostics)
-            handshake.check_ports(ports, request["sensors"], request["plant_inputs"])
+            controller = self._create(request)
+            params = validate_parameters(request["controller"], controller.Parameters,
+                                         request["params"])
         except (KeyError, ControllerConfigError, handshake.HandshakeError) as err:
             self.finished = True
             return handshake.error_reply(err.args[0] if isinstance(err, KeyError) else str(err))
+        try:
+            controller.reset(params, float(request["dt"]))
+        except Exception as err:        # any failure of the controller's code refuses the session
+            return handshake.error_reply(self._fail("reset", err))
+        ports = handshake.ControllerPorts(controller.inputs, controller.outputs, controller.diagnostics)
+        try:
+            handshake.check_ports(ports, request["sensors"], request["plant_inputs"])
+        except handshake.HandshakeError as err:
+            self.finished = True
+            return handshake.error_reply(str(err))
         self.controller = controller
         self._select = selector(request["sensors"], controller.inputs)
         self._sensor = SensorFrame(len(request["sensors"]))
@@ -64,6 +82,22 @@ class ControllerSession:
         self._outputs = self._command.values[:len(ports.outputs)]
         self._diagnostics = self._command.values[len(ports.outputs):]
         return handshake.reply(ports)
+
+    def _create(self, request: dict) -> Controller:
+        """The controller the handshake asks for; HandshakeError if this session serves another."""
+        if self.serves is not None and request["controller"] != self.serves:
+            raise handshake.HandshakeError(
+                f"this process serves controller {self.serves!r}, the orchestrator asks "
+                f"for {request['controller']!r}")
+        self.name = request["controller"]
+        return registry.create(self.name)
+
+    def _fail(self, stage: str, err: Exception) -> str:
+        """End the session; the one line ``controller NAME: STAGE: [Type: ]message``."""
+        what = str(err) if isinstance(err, ControllerConfigError) else f"{type(err).__name__}: {err}"
+        self.finished = True
+        self.failure = " ".join(f"controller {self.name}: {stage}: {what}".split())
+        return self.failure
 
 
 def serve(channel, session: ControllerSession | None = None, poll_s: float = 1.0,
@@ -85,4 +119,4 @@ def serve(channel, session: ControllerSession | None = None, poll_s: float = 1.0
             continue
         silent_since = time.monotonic()
         channel.send(session.handle(request))
-    return 0 if session.controller is not None else 2
+    return 2 if session.controller is None else 1 if session.failure else 0

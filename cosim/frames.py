@@ -11,6 +11,13 @@ Command frame (controller -> orchestrator)::
 ``compute_ns`` is the controller side's time for the frame, decoding it,
 stepping the controller and filling the answer's values, as that side measured
 it (for the timing split, ``cosim.timing``; it never enters the results). An empty payload in either direction ends the run.
+
+Error frame (controller -> orchestrator, in place of the command frame when the
+controller failed at that tick; the session ends with it)::
+
+    uint64 tick (echo) | uint64 FAILED (2**64 - 1, never a compute_ns) | UTF-8 one-line message
+
+``CommandFrame.decode`` raises ``ControllerFailed`` with the message.
 The signal names, units and order of both frames are fixed by the handshake
 (``cosim.handshake``).
 
@@ -26,10 +33,16 @@ import struct
 import numpy as np
 
 END_OF_RUN = b""
+FAILED = 2**64 - 1
+"""The ``compute_ns`` word of an error frame."""
 
 
 class FrameError(RuntimeError):
     """A frame has the wrong size or answers the wrong tick."""
+
+
+class ControllerFailed(RuntimeError):
+    """The controller answered a tick with an error frame; the message is its one line."""
 
 
 class _Frame:
@@ -50,9 +63,11 @@ class _Frame:
 
     def _header_of(self, payload: bytes) -> tuple[int, ...]:
         if len(payload) != self.nbytes:
-            raise FrameError(f"malformed {self.kind} frame: {len(payload)} bytes, "
-                             f"expected {self.nbytes}")
+            raise self._malformed(payload)
         return self._header.unpack_from(payload)
+
+    def _malformed(self, payload: bytes) -> FrameError:
+        return FrameError(f"malformed {self.kind} frame: {len(payload)} bytes, expected {self.nbytes}")
 
     def _take_values(self, payload: bytes) -> None:
         self._value_bytes[:] = memoryview(payload)[self._header.size:]
@@ -81,10 +96,20 @@ class CommandFrame(_Frame):
         """The answer to ``tick`` with the current ``values``."""
         return self._pack(tick, compute_ns)
 
+    def encode_error(self, tick: int, message: str) -> bytes:
+        """The error frame answering ``tick``: the controller failed with ``message``."""
+        return self._header.pack(tick, FAILED) + message.encode()
+
     def decode(self, payload: bytes, expected_tick: int) -> int:
-        """``compute_ns``, the values copied into ``values``; FrameError (``values`` unchanged)
-        if malformed or not for ``expected_tick``."""
-        tick, compute_ns = self._header_of(payload)
+        """``compute_ns``, the values copied into ``values``; ControllerFailed for an error
+        frame, FrameError if malformed or not for ``expected_tick`` (``values`` unchanged)."""
+        if len(payload) < self._header.size:
+            raise self._malformed(payload)
+        tick, compute_ns = self._header.unpack_from(payload)
+        if compute_ns == FAILED:
+            raise ControllerFailed(payload[self._header.size:].decode(errors="replace"))
+        if len(payload) != self.nbytes:
+            raise self._malformed(payload)
         if tick != expected_tick:
             raise FrameError(f"out-of-order command frame: expected tick {expected_tick}, "
                              f"got tick {tick}")

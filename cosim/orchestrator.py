@@ -10,7 +10,9 @@ Tick k is t = k * dt (integer ticks, time is never accumulated). Each tick:
 
 Neither side runs ahead: the plant waits for the commands, the controller for
 the next sensor frame (the dissertation's blocking UDP exchange, Section 5.1).
-A run that fails part-way keeps every completed tick and records why.
+A run that fails part-way keeps every completed tick and records why (a
+controller that fails in ``step`` answers with an error frame whose one line
+becomes the reason).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from controller.signals import Signal, selector, signals
 
 from . import handshake
 from .controller_link import ControllerLink
-from .frames import END_OF_RUN, CommandFrame, FrameError, SensorFrame
+from .frames import END_OF_RUN, CommandFrame, ControllerFailed, FrameError, SensorFrame
 from .plant import FmuPlant, PlantError, PlantParameterError
 from .provenance import provenance
 from .results import ResultWriter, write_run_json
@@ -200,7 +202,7 @@ class _Lockstep:
             return "completed", "", last
         except KeyboardInterrupt:
             return "aborted", "interrupted", last
-        except FrameError as err:
+        except (FrameError, ControllerFailed) as err:
             return "aborted", f"tick {tick}: {err}", last
         except PlantError as err:
             return "aborted", str(err), last

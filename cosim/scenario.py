@@ -19,7 +19,7 @@ from pydantic import (BaseModel, ConfigDict, Field, ValidationError, ValidationI
 from pydantic_core import PydanticCustomError
 
 from controller import registry
-
+from controller.parameters import ControllerParameterError, validate_parameters
 
 
 class ScenarioError(ValueError):
@@ -110,13 +110,29 @@ class PlantConfig(_Strict):
 
 class ControllerConfig(_Strict):
     name: str = Field(description="registered controller name")
-    params: dict[str, Any] = Field(default_factory=dict, description="controller parameters")
+    params: dict[str, Any] = Field(default_factory=dict, description="controller parameters, "
+                                   "validated by the controller's Parameters "
+                                   "(rover-cosim controller params NAME)")
 
     @field_validator("name")
     @classmethod
     def _known_controller(cls, value: str) -> str:
         if value not in registry.available():
             raise ValueError(f"unknown controller (known: {', '.join(registry.available())})")
+        return value
+
+    @field_validator("params")
+    @classmethod
+    def _valid_for_the_controller(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        """The parameters as given, once the controller's ``Parameters`` accept them."""
+        name = info.data.get("name")
+        if name is None:                 # unknown controller, reported on its own
+            return value
+        try:
+            validate_parameters(name, registry.controller_class(name).Parameters, value)
+        except ControllerParameterError as err:
+            raise PydanticCustomError("controller_parameters", "{count} invalid parameter(s)",
+                                      {"count": len(err.problems), "problems": err.problems}) from None
         return value
 
 
@@ -203,6 +219,8 @@ def _error_line(path: Path, error: dict) -> str:
     message = error["msg"].removeprefix("Value error, ")
     if error["type"] == "plant_parameter":      # one parameter of plant.parameters
         return f"{path}: {field}.{error['ctx']['name']}: {error['ctx']['value']!r}: {message}"
+    if error["type"] == "controller_parameters":   # controller.params, one line per parameter
+        return "\n".join(f"{path}: {field}.{p.describe()}" for p in error["ctx"]["problems"])
     if error["type"] == "missing":
         return f"{path}: {field}: missing required field"
     return f"{path}: {field}: {error['input']!r}: {message}"

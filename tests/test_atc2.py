@@ -23,7 +23,7 @@ def sensor_sequence(n: int) -> np.ndarray:
 
 def run(params: dict, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
     c = Atc2Controller()
-    c.reset(params, DT)
+    c.reset(Atc2Controller.Parameters(**params), DT)
     outs, diags = [], []
     for tick, u in enumerate(sensor_sequence(n)):
         outs.append(c.step(tick, u))

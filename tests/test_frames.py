@@ -7,6 +7,7 @@ import pytest
 
 from controller.openloop import OpenLoop
 from controller.base import ControllerConfigError
+from controller.parameters import validate_parameters
 from controller.signals import Signal
 from cosim import handshake
 from cosim.controller_session import ControllerSession
@@ -71,7 +72,8 @@ def test_protocol_version_mismatch():
 
 
 def test_openloop_rejects_bad_schedules():
-    with pytest.raises(ControllerConfigError, match="commands.T_cmd: times must increase"):
-        OpenLoop().reset({"commands": {"T_cmd": [[1.0, 0.0], [0.5, 1.0]]}}, 1e-3)
-    with pytest.raises(ControllerConfigError, match="is not a list of"):
-        OpenLoop().reset({"commands": {"T_cmd": 3}}, 1e-3)
+    with pytest.raises(ControllerConfigError, match="commands.T_cmd: .*: times must increase"):
+        validate_parameters("openloop", OpenLoop.Parameters,
+                            {"commands": {"T_cmd": [[1.0, 0.0], [0.5, 1.0]]}})
+    with pytest.raises(ControllerConfigError, match="commands.T_cmd: 3: Input should be a valid list"):
+        validate_parameters("openloop", OpenLoop.Parameters, {"commands": {"T_cmd": 3}})

@@ -8,17 +8,23 @@ import pytest
 from controller import registry
 from controller.base import Controller
 from controller.openloop import OpenLoop
+from controller.parameters import ControllerParameters, parameter, real
 from controller.signals import Signal
 from cosim import handshake
 from cosim.controller_session import ControllerSession
 
 
+class HoldParameters(ControllerParameters):
+    level: real() = parameter(0.0, "the torque commanded", "N.m")
+
+
 class Hold(Controller):
     """Commands a constant torque (a user's controller for this test)."""
+    Parameters = HoldParameters
 
     def reset(self, params, dt):
         self.outputs = (Signal("T_cmd", "N.m"),)
-        self.level = float(params["level"])
+        self.level = params.level
 
     def step(self, tick, u):
         return np.array([self.level])
