@@ -43,15 +43,13 @@ def _run(args: argparse.Namespace) -> int:
     from .orchestrator import default_out_dir, run_scenario
     from .scenario import load_scenario
     overrides = list(args.set)
-    if args.controller:
-        overrides.append(f"controller.name={args.controller!r}".replace("'", '"'))
     if args.stop_time is not None:
         overrides.append(f"duration={args.stop_time!r}")
     if args.csv:
         overrides.append("output.csv=true")
     if args.transport:
         overrides.append(f'bus.transport="{args.transport}"')
-    scenario = load_scenario(args.scenario, overrides)
+    scenario = load_scenario(args.scenario, overrides, controller=args.controller)
     fmu = build_fmu(scenario.plant.model)
     out = Path(args.out or scenario.output.dir or default_out_dir(scenario))
     outcome = run_scenario(scenario, fmu, out, attach=args.attach, realtime=args.realtime,
@@ -145,7 +143,8 @@ def _parser() -> argparse.ArgumentParser:
     rig.set_defaults(run=_rig)
     run = sub.add_parser("run", help="run a scenario: plant FMU and controller in lockstep")
     run.add_argument("scenario", type=Path, help="scenario file (TOML)")
-    run.add_argument("--controller", help="controller name (overrides controller.name)")
+    run.add_argument("--controller", help="controller name (overrides controller.name; "
+                     "the file's controller.params apply only to the file's controller)")
     run.add_argument("--transport", choices=("zmq", "zmq-ipc", "udp", "shm", "inproc"),
                      help="bus transport (overrides bus.transport)")
     run.add_argument("--attach", metavar="ENDPOINT",

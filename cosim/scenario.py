@@ -197,8 +197,12 @@ class Scenario(_Strict):
         return round(self.duration / self.step_size)
 
 
-def load_scenario(path: Path, overrides: list[str] = ()) -> Scenario:
-    """The validated scenario of ``path`` with ``key=value`` overrides applied."""
+def load_scenario(path: Path, overrides: list[str] = (), controller: str | None = None) -> Scenario:
+    """The validated scenario of ``path`` with ``key=value`` overrides applied.
+
+    ``controller`` (``--controller``) runs that controller instead of the file's: the file's
+    ``controller.params`` belong to the file's controller and are dropped for another one
+    (its defaults apply; ``overrides`` may set its params)."""
     path = Path(path)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -206,6 +210,10 @@ def load_scenario(path: Path, overrides: list[str] = ()) -> Scenario:
         raise ScenarioError(f"{path}: no such scenario file") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    if controller is not None:
+        given = raw.get("controller") if isinstance(raw.get("controller"), dict) else {}
+        raw["controller"] = given | {"name": controller} if given.get("name") == controller \
+            else {"name": controller}
     for override in overrides:
         _apply_override(path, raw, override)
     try:

@@ -1,0 +1,131 @@
+"""Controller parameters and failures as the user meets them: one line, the right exit code.
+
+Invalid ``controller.params`` are refused when the scenario loads (exit 2, before any FMU or
+process starts); a controller failing in ``reset`` refuses the session with its line (exit 2)
+at once, not after the 30 s handshake timeout; one failing in ``step`` aborts the run with its
+line as the reason (exit 1) and every completed tick kept.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from cosim import handshake
+from cosim.controller_session import ControllerSession
+from cosim.transport import free_endpoint
+
+REPO = Path(__file__).parents[1]
+CLI = Path(sys.executable).with_name("rover-cosim")
+FAILING = Path(__file__).parent / "failing_controllers.py"
+sys.path.insert(0, str(FAILING.parent))
+from failing_controllers import FAILING_TICK, RESET_MESSAGE, STEP_MESSAGE  # noqa: E402
+
+ATC2_PARAMETERS = {   # name -> default as the scenario file writes it (Table 5.2, Chapter 4)
+    "optimize": "true", "update_every": "100", "rho_tau": "0.1", "solver": '"closed-form"',
+    "k_r0": "[12.0, 4.0, 4.0]", "k_rI": "[50.0, 15.0, 8.0]", "windup_threshold": "[10.0, 10.0, 0.5]",
+    "force_filter_omega": "50.0", "velocity_filter_omega": "50.0",
+    "drive_force_observer": "false", "observer_omega": "20.0"}
+
+
+@pytest.mark.parametrize("setting, line", [
+    ("controller.params={drive_force_obsever=true}",
+     "scenarios/nominal.toml: controller.params.drive_force_obsever: True: unknown parameter"),
+    ('controller.params={solver="foo"}',
+     "scenarios/nominal.toml: controller.params.solver: 'foo': Input should be 'closed-form' or 'scipy'"),
+    ('controller.params.optimize="no"',
+     "scenarios/nominal.toml: controller.params.optimize: 'no': Input should be a valid boolean"),
+    ("controller.params.k_r0=[12.0, 4.0]",
+     "scenarios/nominal.toml: controller.params.k_r0: [12.0, 4.0]: needs 3 values, got 2"),
+    ("controller.params.update_every=0",
+     "scenarios/nominal.toml: controller.params.update_every: 0: Input should be greater than or equal to 1"),
+    ("controller.params.observer_omega=-20.0",
+     "scenarios/nominal.toml: controller.params.observer_omega: -20.0: Input should be greater than 0"),
+])
+def test_an_invalid_parameter_is_one_line_and_exit_2_before_anything_starts(tmp_path, setting, line):
+    out = tmp_path / "run"
+    result = subprocess.run([str(CLI), "run", "scenarios/nominal.toml", "--stop-time", "0.01",
+                             "--set", setting, "--out", str(out)],
+                            cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"rover-cosim: error: {line}")
+    assert not out.exists()          # neither the FMU nor a controller process was started
+
+
+def test_another_controller_on_the_command_line_does_not_get_the_files_params(tmp_path):
+    """nominal.toml sets ATC2's ``optimize``; ``--controller icr`` runs ICR with its defaults."""
+    out = tmp_path / "run"
+    result = subprocess.run([str(CLI), "run", "scenarios/nominal.toml", "--controller", "icr",
+                             "--transport", "inproc", "--stop-time", "0.01", "--out", str(out)],
+                            cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert json.loads((out / "run.json").read_text())["scenario"]["controller"] == {"name": "icr", "params": {}}
+
+
+def test_the_session_validates_parameters_again():
+    """A controller process checks the parameters it receives (an orchestrator of another build)."""
+    reply = ControllerSession().handle(handshake.request("atc2", {"solver": "foo"}, 1e-3, (), ()))
+    with pytest.raises(handshake.HandshakeError,
+                       match="controller atc2: params.solver: 'foo': Input should be"):
+        handshake.parse_reply(reply)
+
+
+def test_controller_params_lists_every_parameter():
+    result = subprocess.run([str(CLI), "controller", "params", "atc2"], cwd=REPO,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0
+    header, *rows = result.stdout.splitlines()
+    assert header.split() == ["name", "type", "unit", "default", "range", "description"]
+    by_name = {row.split()[0]: row for row in rows}
+    assert set(by_name) == set(ATC2_PARAMETERS)
+    for name, default in ATC2_PARAMETERS.items():
+        assert f"  {default}  " in by_name[name]
+    assert "rad/s" in by_name["observer_omega"] and "> 0" in by_name["observer_omega"]
+    assert ">= 1" in by_name["update_every"]
+
+
+def _attached_run(tmp_path: Path, controller: str) -> tuple[subprocess.CompletedProcess, float, int]:
+    """``run`` of the rig against a ``controller serve`` over ZeroMQ, both with the failing
+    controllers registered; (result, seconds the run took, exit code of the controller side)."""
+    endpoint = free_endpoint("zmq")
+    server = subprocess.Popen([sys.executable, str(FAILING), "controller", "serve",
+                               "--endpoint", endpoint], cwd=REPO)
+    try:
+        start = time.monotonic()
+        result = subprocess.run([sys.executable, str(FAILING), "run", "scenarios/rig_openloop.toml",
+                                 "--controller", controller, "--transport", "zmq", "--attach",
+                                 endpoint, "--stop-time", "1", "--out", str(tmp_path / "run")],
+                                cwd=REPO, capture_output=True, text=True, timeout=60)
+        return result, time.monotonic() - start, server.wait(10)
+    finally:
+        server.kill()
+
+
+def test_a_controller_failing_in_reset_refuses_the_session_at_once(tmp_path):
+    result, seconds, server_code = _attached_run(tmp_path, "test-fails-in-reset")
+    assert result.returncode == 2 and server_code == 2
+    assert "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines() == [
+        "rover-cosim: error: controller refused the session: controller test-fails-in-reset: "
+        f"reset: RuntimeError: {RESET_MESSAGE}"]
+    assert seconds < 15              # the handshake timeout is 30 s
+
+
+def test_a_controller_failing_in_step_aborts_the_run_and_keeps_the_completed_ticks(tmp_path):
+    result, _, server_code = _attached_run(tmp_path, "test-fails-in-step")
+    reason = f"tick {FAILING_TICK}: controller test-fails-in-step: step: ValueError: {STEP_MESSAGE}"
+    assert result.returncode == 1 and server_code == 1
+    assert "Traceback" not in result.stderr
+    assert f"aborted, {reason} (last tick {FAILING_TICK - 1})" in result.stdout
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert (record["status"], record["reason"], record["last_tick"]) == ("aborted", reason, FAILING_TICK - 1)
+    ticks = pq.read_table(tmp_path / "run" / "results.parquet").column("tick").to_pylist()
+    assert ticks == list(range(FAILING_TICK))
