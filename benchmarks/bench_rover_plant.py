@@ -39,7 +39,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cosim import rover_signals  # noqa: E402
+from controller import rover_signals  # noqa: E402
 from cosim.plant import FmuPlant  # noqa: E402
 from cosim.rover_start import equilibrium_parameters  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402

@@ -1,7 +1,7 @@
 """Synthetic RoverPlant run directories for the metrics and report tests.
 
 ``write_run`` writes ``results.parquet`` with the real column set of a
-RoverPlant run (plant outputs of ``cosim.rover_signals``, the reference
+RoverPlant run (plant outputs of ``controller.rover_signals``, the reference
 trajectory of ``cosim.trajectory``, the commands and diagnostics of the
 controller as ``controller.atc2`` / ``controller.icr`` declare them) through
 the orchestrator's own ``ResultWriter``, and a ``run.json`` whose scenario is
@@ -21,7 +21,7 @@ from controller.atc2 import DIAGNOSTICS as ATC2_DIAGNOSTICS
 from controller.icr import IcrController
 from controller.signals import Signal
 from cosim.results import ResultWriter, write_run_json
-from cosim.rover_signals import INPUTS, OUTPUTS
+from controller.rover_signals import INPUTS, OUTPUTS
 from cosim.scenario import Scenario
 from cosim.trajectory import ReferenceTrajectory, TrajectoryStep, trajectory_signals
 

@@ -32,7 +32,7 @@ def run(params: dict, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_registered_with_ports_of_the_rover_plant():
-    from cosim import rover_signals
+    from controller import rover_signals
     assert isinstance(registry.create("atc2"), Atc2Controller)
     plant_inputs = set(rover_signals.input_ports())
     plant_outputs = set(rover_signals.output_ports())
