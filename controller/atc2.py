@@ -40,45 +40,55 @@ from .normal_force_estimate import estimate_normal_forces
 from .parameters import ControllerParameters, Flag, count, parameter, real, vector3
 from .registry import register
 from .rover_level import K_R0, K_RI, TERM_NAMES, WINDUP_THRESHOLD, RoverLevelController
-from .signals import Signal
+from .rover_signals import GROUPS, reference
+from .signals import PortLayout, Signal
 from .traction_optimizer import DEFAULT_TAU, DEFAULT_UPDATE_EVERY
 from .wheel_level import WheelLevelController
 
 WHEELS = range(1, 7)
-SENSORS = tuple(
-    [Signal(f"v_r[{k}]", "m/s") for k in (1, 2, 3)] + [Signal(f"w_r[{k}]", "rad/s") for k in (1, 2, 3)]
-    + [Signal(f"rpy[{k}]", "rad") for k in (1, 2, 3)] + [Signal(f"q_b[{k}]", "rad") for k in (1, 2, 3)]
-    + [Signal(f"qd_b[{k}]", "rad/s") for k in (1, 2, 3)]
-    + [Signal(f"delta[{i}]", "rad") for i in WHEELS] + [Signal(f"delta_dot[{i}]", "rad/s") for i in WHEELS]
-    + [Signal(f"omega[{i}]", "rad/s") for i in WHEELS]
-    + [Signal("ref.v_x", "m/s"), Signal("ref.v_y", "m/s"), Signal("ref.w_z", "rad/s"),
-       Signal("ref.v_x.d1", "m/s2"), Signal("ref.v_y.d1", "m/s2"), Signal("ref.w_z.d1", "rad/s2")]
-    + [Signal(f"T_drive[{i}]", "N.m", "applied drive torque (input of the drive-force observer)")
-       for i in WHEELS])
-COMMANDS = tuple([Signal(f"T_drive_cmd[{i}]", "N.m") for i in WHEELS]
-                 + [Signal(f"T_steer_cmd[{i}]", "N.m") for i in WHEELS])
+SENSOR_LAYOUT = PortLayout(
+    v_r=GROUPS["v_r"], w_r=GROUPS["w_r"], rpy=GROUPS["rpy"], q_b=GROUPS["q_b"], qd_b=GROUPS["qd_b"],
+    delta=GROUPS["delta"], delta_dot=GROUPS["delta_dot"], omega=GROUPS["omega"],
+    y_ref=reference(0), dy_ref=reference(1),
+    T_drive=GROUPS["T_drive"])   # applied drive torques, the drive-force observer's input
+SENSORS = SENSOR_LAYOUT.signals
+COMMAND_LAYOUT = PortLayout(T_drive=GROUPS["T_drive_cmd"], T_steer=GROUPS["T_steer_cmd"])
+COMMANDS = COMMAND_LAYOUT.signals
 _AXES = (("F_x", "N"), ("F_y", "N"), ("T_z", "N.m"))
 
 
-def _diagnostic_signals() -> tuple[Signal, ...]:
-    out = [Signal(f"atc2.{term}.{axis}", unit, f"(5.5) {term} term of u~*")
-           for term in TERM_NAMES for axis, unit in _AXES]
-    for kind, what in (("F_ls", "least-squares wheel force (4.43)"), ("F_opt", "allocated wheel force (4.45)")):
-        out += [Signal(f"atc2.{kind}.{i}.{c}", "N", f"{what}, s-frame {c}") for i in WHEELS for c in "xy"]
-    out += [Signal(f"atc2.rho.{k}", "N", "null-space degree of freedom (4.45)") for k in range(1, 10)]
-    out += [Signal(f"atc2.zeta.{i}", "1", "traction usage |F_T|/F_N (5.6)") for i in WHEELS]
-    out += [Signal(f"atc2.F_N_est.{i}", "N", "quasi-static normal force estimate (3.76)") for i in WHEELS]
-    out += [Signal("atc2.rank", "1", "rank of G_a"), Signal("atc2.cond", "1", "condition number of G_a"),
-            Signal("atc2.residual", "N", "allocation residual ||G_a F_T - u~*|| (4.46)")]
-    out += [Signal(f"atc2.integrator_held.{axis}", "1", "anti-windup holds the integrator")
-            for axis, _ in _AXES]
-    out += [Signal("atc2.optimizer_failed", "1", "(4.47) failed at this tick; the last good rho kept")]
-    out += [Signal(f"atc2.F_x_bias.{i}", "N", "drive-force observer: real less modelled F_c,x (0 when off)")
-            for i in WHEELS]
-    return tuple(out)
+def _per_axis(name: str, description: str, unit: str | None = None) -> tuple[Signal, ...]:
+    """``atc2.NAME.F_x``, ``.F_y``, ``.T_z``: per axis of a rover-frame force (4.23), in the
+    axis' unit unless ``unit`` is given."""
+    return tuple(Signal(f"atc2.{name}.{axis}", unit or axis_unit, description)
+                 for axis, axis_unit in _AXES)
 
 
-DIAGNOSTICS = _diagnostic_signals()
+def _per_wheel(name: str, unit: str, description: str) -> tuple[Signal, ...]:
+    return tuple(Signal(f"atc2.{name}.{i}", unit, description) for i in WHEELS)
+
+
+def _wheel_forces(name: str, description: str) -> tuple[Signal, ...]:
+    """``atc2.NAME.1.x`` .. ``atc2.NAME.6.y``: tangential wheel forces in the s-frames (4.41)."""
+    return tuple(Signal(f"atc2.{name}.{i}.{c}", "N", f"{description}, s-frame {c}")
+                 for i in WHEELS for c in "xy")
+
+
+DIAGNOSTIC_LAYOUT = PortLayout(
+    **{term: _per_axis(term, f"(5.5) {term} term of u~*") for term in TERM_NAMES},
+    F_ls=_wheel_forces("F_ls", "least-squares wheel force (4.43)"),
+    F_opt=_wheel_forces("F_opt", "allocated wheel force (4.45)"),
+    rho=tuple(Signal(f"atc2.rho.{k}", "N", "null-space degree of freedom (4.45)") for k in range(1, 10)),
+    zeta=_per_wheel("zeta", "1", "traction usage |F_T|/F_N (5.6)"),
+    F_N_est=_per_wheel("F_N_est", "N", "quasi-static normal force estimate (3.76)"),
+    rank=(Signal("atc2.rank", "1", "rank of G_a"),),
+    cond=(Signal("atc2.cond", "1", "condition number of G_a"),),
+    residual=(Signal("atc2.residual", "N", "allocation residual ||G_a F_T - u~*|| (4.46)"),),
+    integrator_held=_per_axis("integrator_held", "anti-windup holds the integrator", "1"),
+    optimizer_failed=(Signal("atc2.optimizer_failed", "1",
+                             "(4.47) failed at this tick; the last good rho kept"),),
+    F_x_bias=_per_wheel("F_x_bias", "N", "drive-force observer: real less modelled F_c,x (0 when off)"))
+DIAGNOSTICS = DIAGNOSTIC_LAYOUT.signals
 
 
 class Atc2Parameters(ControllerParameters):
@@ -130,12 +140,15 @@ class Atc2Controller(Controller):
                          if params.drive_force_observer else None)
         self._bias = None
         self._u_tilde = None
-        self._diagnostics = np.zeros(len(DIAGNOSTICS))
+        self._sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
+        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
-        v_r, w_r, rpy, q_b, qd_b = u[0:3], u[3:6], u[6:9], u[9:12], u[12:15]
-        delta, delta_dot, omega = u[15:21], u[21:27], u[27:33]
-        y_ref, dy_ref, T_applied = u[33:36], u[36:39], u[39:45]
+        s = self._sensors
+        s.values[:] = u
+        v_r, w_r, rpy, q_b, qd_b = s.v_r, s.w_r, s.rpy, s.q_b, s.qd_b
+        delta, delta_dot, omega = s.delta, s.delta_dot, s.omega
+        y_ref, dy_ref, T_applied = s.y_ref, s.dy_ref, s.T_drive
         kin = kinematics.at(q_b)
         F_N = estimate_normal_forces(rpy, q_b)                                   # (3.76)
         v_c = kin.contact_velocities(np.concatenate([v_r, w_r, qd_b]))           # (3.5)
@@ -165,12 +178,16 @@ class Atc2Controller(Controller):
         return self._u_tilde - allocation_matrix(q_b) @ achieved                 # (4.13)
 
     def _record(self, F_N: np.ndarray) -> None:
-        d = self.allocation.diagnostics
-        self._diagnostics = np.concatenate(
-            [np.concatenate([self.rover.terms[name] for name in TERM_NAMES]), d.F_ls, d.F_T, d.rho,
-             d.zeta, F_N, [d.rank, d.condition_number, d.residual],
-             self.rover.integrator_held.astype(float), [float(d.optimizer_failed)],
-             self._bias if self._bias is not None else np.zeros(6)])
+        d, out = self.allocation.diagnostics, self.diag
+        for name in TERM_NAMES:
+            getattr(out, name)[:] = self.rover.terms[name]
+        out.F_ls[:], out.F_opt[:], out.rho[:], out.zeta[:] = d.F_ls, d.F_T, d.rho, d.zeta
+        out.F_N_est[:] = F_N
+        out.rank[0], out.cond[0], out.residual[0] = d.rank, d.condition_number, d.residual
+        out.integrator_held[:] = self.rover.integrator_held
+        out.optimizer_failed[0] = d.optimizer_failed
+        if self._bias is not None:
+            out.F_x_bias[:] = self._bias
 
     def diagnostic_values(self) -> np.ndarray:
-        return self._diagnostics.copy()
+        return self.diag.values.copy()

@@ -25,20 +25,22 @@ from .base import Controller
 from .bb2_geometry import WHEEL_RADIUS
 from .parameters import ControllerParameters, parameter, vector3
 from .registry import register
-from .signals import Signal
+from .rover_signals import GROUPS, reference
+from .signals import PortLayout, Signal
 
 DEFAULT_K_P = (0.1, 0.1, 0.1)      # Table 5.2, k_icr,P
 DEFAULT_K_I = (2.0, 2.0, 2.0)      # Table 5.2, k_icr,I (1/s)
 DEFAULT_I_LIMIT = (0.05, 0.05, 0.05)  # m/s, m/s, rad/s: bound of the integral term (anti-windup)
 STANDSTILL = 1e-9                  # m/s, wheel speed demand below which the angle is held
 
-SENSORS = (Signal("v_r[1]", "m/s"), Signal("v_r[2]", "m/s"), Signal("w_r[3]", "rad/s"),
-           Signal("q_b[1]", "rad"), Signal("q_b[2]", "rad"), Signal("q_b[3]", "rad"),
-           Signal("ref.v_x", "m/s"), Signal("ref.v_y", "m/s"), Signal("ref.w_z", "rad/s"))
-COMMANDS = tuple(Signal(f"omega_cmd[{i}]", "rad/s") for i in range(1, 7)) + \
-    tuple(Signal(f"delta_cmd[{i}]", "rad") for i in range(1, 7))
+SENSOR_LAYOUT = PortLayout(
+    y=(GROUPS["v_r"].signal(1), GROUPS["v_r"].signal(2), GROUPS["w_r"].signal(3)),  # (v_x, v_y, w_z)
+    q_b=GROUPS["q_b"], y_ref=reference(0))
+COMMAND_LAYOUT = PortLayout(omega=GROUPS["omega_cmd"], delta=GROUPS["delta_cmd"])
 TERMS = ("ff", "p", "i")
 CHANNELS = (("v_x", "m/s"), ("v_y", "m/s"), ("w_z", "rad/s"))
+DIAGNOSTIC_LAYOUT = PortLayout(**{term: tuple(Signal(f"icr.{term}.{name}", unit) for name, unit in CHANNELS)
+                                  for term in TERMS})   # the terms of (5.4): y*, k_P e, k_I int e
 
 
 def wheel_velocity_demands(u: np.ndarray, q_b: np.ndarray) -> np.ndarray:
@@ -69,10 +71,9 @@ class IcrParameters(ControllerParameters):
 
 @register("icr")
 class IcrController(Controller):
-    inputs = SENSORS
-    outputs = COMMANDS
-    diagnostics = tuple(Signal(f"icr.{term}.{name}", unit) for term in TERMS
-                        for name, unit in CHANNELS)
+    inputs = SENSOR_LAYOUT.signals
+    outputs = COMMAND_LAYOUT.signals
+    diagnostics = DIAGNOSTIC_LAYOUT.signals
     plant_parameters = {"drive_mode": 1, "steer_mode": 1}   # commands go to the in-plant servos
     Parameters = IcrParameters
 
@@ -83,16 +84,18 @@ class IcrController(Controller):
         self.i_limit = np.asarray(params.i_limit, dtype=float)
         self.integral = np.zeros(3)          # int (y* - y) dt
         self.delta = np.zeros(6)
-        self._terms = np.zeros(9)
+        self._sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
+        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
-        y, q_b, y_ref = u[0:3], u[3:6], u[6:9]
-        error = y_ref - y
+        s = self._sensors
+        s.values[:] = u
+        error = s.y_ref - s.y
         self._integrate(error)
         p_term, i_term = self.k_p * error, self.k_i * self.integral
-        command = y_ref + p_term + i_term                                   # (5.4)
-        self._terms = np.concatenate([y_ref, p_term, i_term])
-        self.delta, omega = steering_and_rates(wheel_velocity_demands(command, q_b), self.delta)
+        command = s.y_ref + p_term + i_term                                 # (5.4)
+        self.diag.ff[:], self.diag.p[:], self.diag.i[:] = s.y_ref, p_term, i_term
+        self.delta, omega = steering_and_rates(wheel_velocity_demands(command, s.q_b), self.delta)
         return np.concatenate([omega, self.delta])
 
     def _integrate(self, error: np.ndarray) -> None:
@@ -102,4 +105,4 @@ class IcrController(Controller):
         self.integral = np.clip(candidate, -limit, limit)
 
     def diagnostic_values(self) -> np.ndarray:
-        return self._terms.copy()
+        return self.diag.values.copy()

@@ -23,10 +23,10 @@ from typing import Sequence
 import numpy as np
 from scipy.linalg import expm
 
+from controller.rover_signals import REFERENCE_CHANNELS, reference_signal
 from controller.signals import Signal
 
-CHANNELS = ("v_x", "v_y", "w_z")
-CHANNEL_UNITS = {"v_x": ("m", "s"), "v_y": ("m", "s"), "w_z": ("rad", "s")}
+CHANNELS = tuple(channel for channel, _, _ in REFERENCE_CHANNELS)
 FILTER_ORDER = 4
 DERIVATIVES = 4  # y*, dy*, ..., d4y*
 
@@ -40,21 +40,11 @@ class TrajectoryStep:
     w_z: float = 0.0
 
 
-def signal_name(channel: str, order: int) -> str:
-    """``ref.v_x`` for the trajectory itself, ``ref.v_x.d2`` for its second derivative."""
-    return f"ref.{channel}" if order == 0 else f"ref.{channel}.d{order}"
-
-
 def trajectory_signals() -> tuple[Signal, ...]:
-    """All trajectory signals in frame order: channel-major, derivative order minor."""
-    out = []
-    for channel in CHANNELS:
-        length, time = CHANNEL_UNITS[channel]
-        for order in range(DERIVATIVES + 1):
-            unit = f"{length}/{time}" if order == 0 else f"{length}/{time}{order + 1}"
-            what = "reference" if order == 0 else f"derivative {order} of the reference"
-            out.append(Signal(signal_name(channel, order), unit, f"{what} {channel}*"))
-    return tuple(out)
+    """All trajectory signals in frame order: channel-major, derivative order minor
+    (names and units of ``controller.rover_signals.reference_signal``)."""
+    return tuple(reference_signal(channel, order) for channel in CHANNELS
+                 for order in range(DERIVATIVES + 1))
 
 
 def lag_cascade(tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -53,7 +53,7 @@ def reference(steps, tau: float, dt: float, n: int) -> dict[str, np.ndarray]:
 def kinematics(t: np.ndarray, ref: Mapping[str, np.ndarray], error: float = 1.0) -> dict[str, np.ndarray]:
     """Plant outputs of a rover tracking ``ref`` with small sinusoidal errors (scaled by ``error``)."""
     n, dt = len(t), t[1] - t[0]
-    out = {name: np.zeros(n) for s in OUTPUTS for name in s.ports()}
+    out = {name: np.zeros(n) for s in OUTPUTS for name in s.port_names()}
     v_x = ref["ref.v_x"] + error * 1e-3 * np.sin(2 * np.pi * 0.2 * t)
     v_y = ref["ref.v_y"] + error * 5e-4 * np.sin(2 * np.pi * 0.1 * t)
     w_z = ref["ref.w_z"] + error * 1e-3 * np.sin(2 * np.pi * 0.15 * t)
@@ -120,10 +120,10 @@ def icr_columns(t: np.ndarray, plant: Mapping[str, np.ndarray], ref) -> dict[str
 
 def _signals(controller: str) -> dict[str, tuple[str, str]]:
     """Unit and description of every column a run of ``controller`` has, in run order."""
-    out = {name: (s.unit, s.description) for s in OUTPUTS for name in s.ports()}
+    out = {name: (s.unit, s.description) for s in OUTPUTS for name in s.port_names()}
     out |= {s.name: (s.unit, s.description) for s in trajectory_signals()}
     commands = ("T_drive_cmd", "T_steer_cmd") if controller == "atc2" else ("omega_cmd", "delta_cmd")
-    out |= {name: (s.unit, s.description) for s in INPUTS if s.name in commands for name in s.ports()}
+    out |= {name: (s.unit, s.description) for s in INPUTS if s.name in commands for name in s.port_names()}
     diagnostics = ATC2_DIAGNOSTICS if controller == "atc2" else IcrController.diagnostics
     out |= {f"diag.{s.name}": (s.unit, s.description) for s in diagnostics}
     return out
