@@ -29,9 +29,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from controller import atc2, icr  # noqa: E402
 from controller.atc2 import Atc2Controller  # noqa: E402
 from controller.base import Controller  # noqa: E402
 from controller.icr import IcrController  # noqa: E402
+from controller.signals import PortLayout  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_single_wheel_rig import summary  # noqa: E402
@@ -49,21 +51,16 @@ class EmptyController(Controller):
         return self._y.copy()
 
 
-def sensors(n: int, width: int, layout: str) -> np.ndarray:
-    """Sensor vectors for ``n`` ticks in the controller's input order."""
+def sensors(n: int, layout: PortLayout) -> np.ndarray:
+    """Sensor vectors for ``n`` ticks in the order of the controller's input ``layout``."""
     k = np.arange(n)[:, None]
-    u = np.zeros((n, width))
-    if layout == "icr":              # v_x, v_y, w_z, q_b, ref
-        u[:, 0] = 0.03 + 0.002 * np.sin(2e-3 * k[:, 0])
-        u[:, 3:6] = 0.02 * np.sin(1e-3 * k * np.array([1.0, 2.0, 3.0]))
-        u[:, 6] = 0.03
-        u[:, 8] = 0.03
-    else:                            # the ATC2 layout of controller.atc2.SENSORS
-        u[:, 0] = 0.03 + 0.002 * np.sin(2e-3 * k[:, 0])
-        u[:, 9:12] = 0.02 * np.sin(1e-3 * k * np.array([1.0, 2.0, 3.0]))
-        u[:, 27:33] = 0.24
-        u[:, 33] = 0.03
-        u[:, 35] = 0.03
+    u = np.zeros((n, len(layout.signals)))
+    v_x = layout.slots["y"].start if "y" in layout.slots else layout.slots["v_r"].start  # ICR: y = (v_x, v_y, w_z)
+    u[:, v_x] = 0.03 + 0.002 * np.sin(2e-3 * k[:, 0])
+    u[:, layout.slots["q_b"]] = 0.02 * np.sin(1e-3 * k * np.array([1.0, 2.0, 3.0]))
+    u[:, layout.slots["y_ref"]] = [0.03, 0.0, 0.03]
+    if "omega" in layout.slots:
+        u[:, layout.slots["omega"]] = 0.24
     return u
 
 
@@ -101,16 +98,16 @@ def main() -> int:
     parser.add_argument("--nominal", action="store_true", help="also the 200 s nominal runs")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    cases = [("empty", EmptyController(), {}, "icr"), ("icr", IcrController(), {}, "icr"),
-             ("atc2", Atc2Controller(), {}, "atc2"),
-             ("atc2 rho=0", Atc2Controller(), {"optimize": False}, "atc2"),
-             ("atc2 scipy", Atc2Controller(), {"solver": "scipy"}, "atc2")]
+    cases = [("empty", EmptyController(), {}, icr.SENSOR_LAYOUT),
+             ("icr", IcrController(), {}, icr.SENSOR_LAYOUT),
+             ("atc2", Atc2Controller(), {}, atc2.SENSOR_LAYOUT),
+             ("atc2 rho=0", Atc2Controller(), {"optimize": False}, atc2.SENSOR_LAYOUT),
+             ("atc2 scipy", Atc2Controller(), {"solver": "scipy"}, atc2.SENSOR_LAYOUT)]
     result = {}
     for name, controller, params, layout in cases:
-        width = 9 if layout == "icr" else len(Atc2Controller.inputs)
-        samples = step_ns(controller, params, sensors(args.ticks, width, layout))
+        samples = step_ns(controller, params, sensors(args.ticks, layout))
         result[name] = summary(samples)
-        if "optimize" not in params and layout == "atc2":
+        if "optimize" not in params and layout is atc2.SENSOR_LAYOUT:
             result[name]["optimization_amortized_us"] = amortized_optimization_us(samples)
     empty = result["empty"]["median_us"]
     for name in result:

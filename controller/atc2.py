@@ -140,11 +140,11 @@ class Atc2Controller(Controller):
                          if params.drive_force_observer else None)
         self._bias = None
         self._u_tilde = None
-        self._sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
+        self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
         self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
-        s = self._sensors
+        s = self.sensors
         s.values[:] = u
         v_r, w_r, rpy, q_b, qd_b = s.v_r, s.w_r, s.rpy, s.q_b, s.qd_b
         delta, delta_dot, omega = s.delta, s.delta_dot, s.omega

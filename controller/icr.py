@@ -84,11 +84,11 @@ class IcrController(Controller):
         self.i_limit = np.asarray(params.i_limit, dtype=float)
         self.integral = np.zeros(3)          # int (y* - y) dt
         self.delta = np.zeros(6)
-        self._sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
+        self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
         self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
-        s = self._sensors
+        s = self.sensors
         s.values[:] = u
         error = s.y_ref - s.y
         self._integrate(error)
