@@ -72,9 +72,9 @@ class ParameterProblem:
     missing: bool = False
 
     def describe(self) -> str:
-        """``field: value: message`` (``field: message`` when missing)."""
+        """``field: value: message``, the value as TOML writes it (``field: message`` when missing)."""
         return f"{self.field}: {self.message}" if self.missing else \
-            f"{self.field}: {self.value!r}: {self.message}"
+            f"{self.field}: {toml_value(self.value)}: {self.message}"
 
 
 class ControllerParameterError(ControllerConfigError):

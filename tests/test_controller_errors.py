@@ -36,11 +36,11 @@ ATC2_PARAMETERS = {   # name -> default as the scenario file writes it (Table 5.
 
 @pytest.mark.parametrize("setting, line", [
     ("controller.params={drive_force_obsever=true}",
-     "scenarios/nominal.toml: controller.params.drive_force_obsever: True: unknown parameter"),
+     "scenarios/nominal.toml: controller.params.drive_force_obsever: true: unknown parameter"),
     ('controller.params={solver="foo"}',
-     "scenarios/nominal.toml: controller.params.solver: 'foo': Input should be 'closed-form' or 'scipy'"),
+     """scenarios/nominal.toml: controller.params.solver: "foo": Input should be 'closed-form' or 'scipy'"""),
     ('controller.params.optimize="no"',
-     "scenarios/nominal.toml: controller.params.optimize: 'no': Input should be a valid boolean"),
+     'scenarios/nominal.toml: controller.params.optimize: "no": Input should be a valid boolean'),
     ("controller.params.k_r0=[12.0, 4.0]",
      "scenarios/nominal.toml: controller.params.k_r0: [12.0, 4.0]: needs 3 values, got 2"),
     ("controller.params.update_every=0",
@@ -74,7 +74,7 @@ def test_the_session_validates_parameters_again():
     """A controller process checks the parameters it receives (an orchestrator of another build)."""
     reply = ControllerSession().handle(handshake.request("atc2", {"solver": "foo"}, 1e-3, (), ()))
     with pytest.raises(handshake.HandshakeError,
-                       match="controller atc2: params.solver: 'foo': Input should be"):
+                       match='controller atc2: params.solver: "foo": Input should be'):
         handshake.parse_reply(reply)
 
 
