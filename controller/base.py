@@ -15,7 +15,14 @@ A controller is a discrete-time system stepped once per tick (t = tick * dt):
   diagnostics of the last step.
 
 A controller must be deterministic: the same ``reset`` and the same input
-sequence give bit-identical outputs.
+sequence give bit-identical outputs. An exception in ``reset`` or ``step``
+ends the session with one line naming the controller, the stage and the error
+(``cosim.controller_session``); raise ``ControllerConfigError`` for a
+configuration it cannot run with.
+
+Ports are declared from the rover's signal table (``controller.rover_signals``)
+as a ``controller.signals.PortLayout``; its ``allocate()`` gives named views
+into one vector, built once at ``reset`` (``sensors.v_r``, ``diag.zeta``).
 
 ``plant_parameters`` names plant parameters the controller needs (e.g. the
 plant's servo modes); the orchestrator sets them over the scenario's.
