@@ -3,7 +3,7 @@
 Every construct the project's models use is compiled in a tiny model of
 ``tests/modelica_subset`` and compared with an independent reference: an
 analytic solution, or scipy's DOP853 at rtol = atol = 1e-12. The FMUs are
-stepped as the project steps them (``cosim.plant.FmuPlant``, 1 ms
+stepped as the project steps them (``cosim.core.plant.FmuPlant``, 1 ms
 communication steps, the runtime's RK4 with its default 0.25 ms sub-step).
 
 Tolerances: RK4's global error is about C*h^4 with h = 2.5e-4 s, measured

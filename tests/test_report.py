@@ -1,4 +1,4 @@
-"""The Chapter 5 comparison report (cosim.report) built from synthetic runs of both controllers."""
+"""The Chapter 5 comparison report (cosim.analysis.report) built from synthetic runs of both controllers."""
 
 from __future__ import annotations
 

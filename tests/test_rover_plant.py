@@ -20,7 +20,7 @@ from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from cosim import rover_signals
+from controller import rover_signals
 from cosim.core.plant import FmuPlant, PlantError
 from cosim.rover.equilibrium_start import equilibrium_parameters
 
@@ -39,7 +39,7 @@ def _equilibrium(fmu: str, x: float, y: float, yaw: float, terrain: tuple) -> di
 
 
 def equilibrium(fmu, x=0.0, y=0.0, yaw=0.0, **terrain) -> dict:
-    """Start parameters at rest in equilibrium (cosim.rover_start), cached per pose."""
+    """Start parameters at rest in equilibrium (cosim.rover.equilibrium_start), cached per pose."""
     return dict(_equilibrium(str(fmu), x, y, yaw, tuple(sorted(terrain.items()))))
 
 
@@ -49,7 +49,7 @@ def test_passes_fmpy_validation(rover_plant_fmu):
 
 
 def test_ports_and_units_equal_the_signal_table(rover_plant_fmu):
-    """cosim/rover_signals.py is the one description of the plant's ports (exact match)."""
+    """controller/rover_signals.py is the one description of the plant's ports (exact match)."""
     with FmuPlant(rover_plant_fmu, STEP) as plant:
         assert plant.input_names == rover_signals.input_ports()
         assert plant.output_names == rover_signals.output_ports()
@@ -197,7 +197,7 @@ def test_energy_is_conserved_without_damping_friction_and_actuators(rover_plant_
 
 # ---------------------------------------------------------------- issue test 2: static equilibrium
 def test_default_start_is_the_flat_ground_equilibrium(rover_plant_fmu):
-    """The FMU's default start values are cosim.rover_start's equilibrium at the origin (1e-12)."""
+    """The FMU's default start values are cosim.rover.equilibrium_start's equilibrium at the origin (1e-12)."""
     names = ["z_start", "roll_start", "pitch_start"] + ports("qb_start", 3)
     start = equilibrium(rover_plant_fmu)
     with FmuPlant(rover_plant_fmu, STEP) as plant:

@@ -9,7 +9,7 @@ with the synthesis model (0), against independent references:
 * a straight drive on TerRA against the single-wheel rig (``SingleWheelRig.fmu``
   with contact_model = 1, already checked against its scipy reference in
   ``test_terramechanics.py``) at each wheel's load;
-* the equilibrium start (``cosim.rover_start``) for every model and a mix; the
+* the equilibrium start (``cosim.rover.equilibrium_start``) for every model and a mix; the
   scenario's ``contact_model`` field; an invalid value refused.
 """
 
@@ -53,7 +53,7 @@ SERVO_DRIVE[12:18] = WHEEL_RATE
 # ---------------------------------------------------------------- equilibrium start, every model
 @pytest.mark.parametrize("contact", [0, 1, 2, MIX], ids=["synthesis", "terra", "bekker", "mix"])
 def test_released_at_rest_the_rover_neither_drops_nor_drifts(rover_plant_fmu, contact):
-    """The start of cosim.rover_start at the origin of flat ground, released at rest, 2 s:
+    """The start of cosim.rover.equilibrium_start at the origin of flat ground, released at rest, 2 s:
     the rover frame origin moves by less than 1 mm vertically (measured <= 1.2e-16 m) and
     1e-6 m horizontally (<= 2.3e-15 m), and the normal forces sum to m*g within 1e-3
     relative at every tick (measured <= 1.6e-13); every wheel stays in contact."""

@@ -43,15 +43,13 @@ def _run(args: argparse.Namespace) -> int:
     from ..core.orchestrator import default_out_dir, run_scenario
     from ..core.scenario import load_scenario
     overrides = list(args.set)
-    if args.controller:
-        overrides.append(f"controller.name={args.controller!r}".replace("'", '"'))
     if args.stop_time is not None:
         overrides.append(f"duration={args.stop_time!r}")
     if args.csv:
         overrides.append("output.csv=true")
     if args.transport:
         overrides.append(f'bus.transport="{args.transport}"')
-    scenario = load_scenario(args.scenario, overrides)
+    scenario = load_scenario(args.scenario, overrides, controller=args.controller)
     fmu = build_fmu(scenario.plant.model)
     out = Path(args.out or scenario.output.dir or default_out_dir(scenario))
     outcome = run_scenario(scenario, fmu, out, attach=args.attach, realtime=args.realtime,
@@ -72,6 +70,22 @@ def _serve(args: argparse.Namespace) -> int:
         return 2
     with listen(args.endpoint) as channel:
         return serve(channel, ControllerSession(serves=args.controller))
+
+
+def _params(args: argparse.Namespace) -> int:
+    from controller import registry
+    from controller.parameters import parameter_table
+    if args.name not in registry.available():
+        print(f"rover-cosim: error: unknown controller {args.name!r} "
+              f"(known: {', '.join(registry.available())})", file=sys.stderr)
+        return 2
+    rows = [("name", "type", "unit", "default", "range", "description")] + [
+        (p.name, p.type, p.unit, p.default, p.range, p.description)
+        for p in parameter_table(registry.controller_class(args.name).Parameters)]
+    widths = [max(len(row[i]) for row in rows) for i in range(5)]
+    for row in rows:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)) + "  " + row[5])
+    return 0
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -129,7 +143,8 @@ def _parser() -> argparse.ArgumentParser:
     rig.set_defaults(run=_rig)
     run = sub.add_parser("run", help="run a scenario: plant FMU and controller in lockstep")
     run.add_argument("scenario", type=Path, help="scenario file (TOML)")
-    run.add_argument("--controller", help="controller name (overrides controller.name)")
+    run.add_argument("--controller", help="controller name (overrides controller.name; "
+                     "the file's controller.params apply only to the file's controller)")
     run.add_argument("--transport", choices=("zmq", "zmq-ipc", "udp", "shm", "inproc"),
                      help="bus transport (overrides bus.transport)")
     run.add_argument("--attach", metavar="ENDPOINT",
@@ -173,6 +188,10 @@ def _parser() -> argparse.ArgumentParser:
     serve.add_argument("--endpoint", required=True,
                        help="zmq+tcp://HOST:PORT, zmq+ipc://PATH, udp://HOST:PORT or shm://NAME")
     serve.set_defaults(run=_serve)
+    params = csub.add_parser("params", help="list a controller's parameters (controller.params): "
+                             "name, type, unit, default, range, description")
+    params.add_argument("name", help="controller name")
+    params.set_defaults(run=_params)
     return parser
 
 

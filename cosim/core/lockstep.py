@@ -12,7 +12,9 @@ Tick k is t = k * dt (integer ticks, time is never accumulated). Each tick:
 Neither side runs ahead: the plant waits for the commands, the controller for
 the next sensor frame (the dissertation's blocking UDP exchange, Section 5.1).
 Whatever else a run does (writing results, timing, pacing, progress) is an
-observer; they all learn how the loop ended, also when it fails part-way.
+observer; they all learn how the loop ended, also when it fails part-way (a
+controller that fails in ``step`` answers with an error frame whose one line
+becomes the reason).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from controller.signals import Signal, selector, signals
 
 from . import handshake
 from .controller_link import ControllerLink
-from .frames import END_OF_RUN, CommandFrame, FrameError, SensorFrame
+from .frames import END_OF_RUN, CommandFrame, ControllerFailed, FrameError, SensorFrame
 from .observer import LoopObserver
 from .plant import FmuPlant, PlantError
 from .scenario import Scenario
@@ -108,7 +110,7 @@ class Lockstep:
                 last = tick
             self._end_session()
             status, reason = "completed", ""
-        except (KeyboardInterrupt, FrameError, PlantError, TransportError) as err:
+        except (KeyboardInterrupt, FrameError, ControllerFailed, PlantError, TransportError) as err:
             reason = self._abort_reason(err, tick)
         finally:
             for observer in started:

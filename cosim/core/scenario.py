@@ -19,6 +19,7 @@ from pydantic import (BaseModel, ConfigDict, Field, ValidationError, ValidationI
 from pydantic_core import PydanticCustomError
 
 from controller import registry
+from controller.parameters import ControllerParameterError, validate_parameters
 
 from .plant_profile import PlantParameterValueError, models_with_start_state, plant_profile
 
@@ -78,13 +79,29 @@ class PlantConfig(_Strict):
 
 class ControllerConfig(_Strict):
     name: str = Field(description="registered controller name")
-    params: dict[str, Any] = Field(default_factory=dict, description="controller parameters")
+    params: dict[str, Any] = Field(default_factory=dict, description="controller parameters, "
+                                   "validated by the controller's Parameters "
+                                   "(rover-cosim controller params NAME)")
 
     @field_validator("name")
     @classmethod
     def _known_controller(cls, value: str) -> str:
         if value not in registry.available():
             raise ValueError(f"unknown controller (known: {', '.join(registry.available())})")
+        return value
+
+    @field_validator("params")
+    @classmethod
+    def _valid_for_the_controller(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        """The parameters as given, once the controller's ``Parameters`` accept them."""
+        name = info.data.get("name")
+        if name is None:                 # unknown controller, reported on its own
+            return value
+        try:
+            validate_parameters(name, registry.controller_class(name).Parameters, value)
+        except ControllerParameterError as err:
+            raise PydanticCustomError("controller_parameters", "{count} invalid parameter(s)",
+                                      {"count": len(err.problems), "problems": err.problems}) from None
         return value
 
 
@@ -149,8 +166,12 @@ class Scenario(_Strict):
         return round(self.duration / self.step_size)
 
 
-def load_scenario(path: Path, overrides: list[str] = ()) -> Scenario:
-    """The validated scenario of ``path`` with ``key=value`` overrides applied."""
+def load_scenario(path: Path, overrides: list[str] = (), controller: str | None = None) -> Scenario:
+    """The validated scenario of ``path`` with ``key=value`` overrides applied.
+
+    ``controller`` (``--controller``) runs that controller instead of the file's: the file's
+    ``controller.params`` belong to the file's controller and are dropped for another one
+    (its defaults apply; ``overrides`` may set its params)."""
     path = Path(path)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -158,6 +179,10 @@ def load_scenario(path: Path, overrides: list[str] = ()) -> Scenario:
         raise ScenarioError(f"{path}: no such scenario file") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    if controller is not None:
+        given = raw.get("controller") if isinstance(raw.get("controller"), dict) else {}
+        raw["controller"] = given | {"name": controller} if given.get("name") == controller \
+            else {"name": controller}
     for override in overrides:
         _apply_override(path, raw, override)
     try:
@@ -171,6 +196,8 @@ def _error_line(path: Path, error: dict) -> str:
     message = error["msg"].removeprefix("Value error, ")
     if error["type"] == "plant_parameter":      # one parameter of plant.parameters
         return f"{path}: {field}.{error['ctx']['name']}: {error['ctx']['value']!r}: {message}"
+    if error["type"] == "controller_parameters":   # controller.params, one line per parameter
+        return "\n".join(f"{path}: {field}.{p.describe()}" for p in error["ctx"]["problems"])
     if error["type"] == "missing":
         return f"{path}: {field}: missing required field"
     return f"{path}: {field}: {error['input']!r}: {message}"
