@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: demo test bench fmus clean
+.PHONY: demo test test-fast bench fmus clean
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,10 @@ demo: fmus
 
 test: fmus
 	$(BIN)/python -m pytest
+
+# while editing: the same set-up, everything but the long closed-loop runs (tests marked slow)
+test-fast: fmus
+	$(BIN)/python -m pytest -m "not slow"
 
 bench: fmus
 	$(BIN)/python benchmarks/bench_single_wheel_rig.py

@@ -15,6 +15,9 @@ from cosim.metrics import compute_metrics
 from cosim.orchestrator import run_scenario
 from cosim.scenario import load_scenario
 
+# every test here runs the RoverPlant FMU
+pytestmark = pytest.mark.fmu
+
 REPO = Path(__file__).parents[1]
 NOMINAL = REPO / "scenarios" / "nominal.toml"
 
@@ -48,6 +51,7 @@ def nominal_runs(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_icr_tracks_the_nominal_scenario_leaning_on_its_integrator(nominal_runs):
     """ICR over ZeroMQ: v_x error on the slope below 1 mm/s RMS (measured 0.32 mm/s);
     the integrator carries a large share of the command in x (Figure 5.4b: measured 46 %)."""
@@ -56,6 +60,7 @@ def test_icr_tracks_the_nominal_scenario_leaning_on_its_integrator(nominal_runs)
     assert window["integrator_share.x"] > 0.3
 
 
+@pytest.mark.slow
 def test_atc2_tracks_better_than_icr_with_little_integrator(nominal_runs):
     """ATC2 over ZeroMQ: v_x and v_y errors on the slope below ICR's (measured 0.004 vs
     0.32 mm/s and 0.015 vs 0.30 mm/s RMS), integrator share in x and y below 5 %
@@ -101,6 +106,7 @@ def terra_runs(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
     """Issue 6: both runs complete all 200 000 ticks. ICR, a kinematic controller, tracks on
     the soil it was not designed for as on the synthesis model (v_x error on the slope below
@@ -118,6 +124,7 @@ def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
     assert atc2["v_x.err_rms"] < 2e-3
 
 
+@pytest.mark.slow
 def test_drive_force_observer_keeps_atc2_stable_on_terra(terra_runs):
     """ATC2 with ``drive_force_observer`` on the same TerRA run: the wheel level regulates the
     real longitudinal forces (the bias reaches 36 N on a rear wheel), the lateral oscillation

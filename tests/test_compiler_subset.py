@@ -36,6 +36,9 @@ from cosim.plant import FmuPlant
 from fmus.build import build_fmu
 from fmus.build_error import BuildError
 
+# every test here compiles the subset models into FMUs (rumoca, gcc)
+pytestmark = pytest.mark.fmu
+
 SUBSET_DIR = Path(__file__).resolve().parent / "modelica_subset"
 LIB = "SubsetFunctionLib.mo"
 STEP = 1e-3          # communication step (s)

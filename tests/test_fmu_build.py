@@ -14,6 +14,9 @@ from fmus import model_description, toolchain
 from fmus.build import build_fmu, fmu_guid
 from fmus.build_error import BuildError
 
+# every test here builds an FMU (rumoca, gcc)
+pytestmark = pytest.mark.fmu
+
 DECAY = """model Decay "x' = -x/tau"
   parameter Real tau(unit="s") = 2 "Time constant";
   Real x(unit="1", start=1, fixed=true) "Decaying state";

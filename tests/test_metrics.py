@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cosim import metrics as mx
-from synthetic_runs import SHORT_STEPS, write_run
+from support.synthetic_runs import SHORT_STEPS, write_run
 
 DT = 0.01                      # s, synthetic runs: 40 s at 100 Hz
 T = np.arange(4000) * DT       # the run's tick times
@@ -255,7 +255,7 @@ def test_degraded_controller_ticks_are_counted(tmp_path):
     """ATC2 flags: optimizer failures, G_a rank loss, a normal force estimate below 1 N."""
     import numpy as np
     from cosim.metrics import controller_flags
-    from synthetic_runs import write_run
+    from support.synthetic_runs import write_run
     n = 4000  # 40 s at dt = 0.01 s
     failed = np.zeros(n)
     failed[[10, 20, 30]] = 1.0

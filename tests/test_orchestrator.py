@@ -18,9 +18,12 @@ from cosim.plant import FmuPlant
 from cosim.scenario import load_scenario
 from cosim.transport import free_endpoint
 
+# every test here steps an FMU (the single-wheel rig) through the orchestrator
+pytestmark = pytest.mark.fmu
+
 REPO = Path(__file__).parents[1]
 RIG = REPO / "scenarios" / "rig_openloop.toml"
-FAULTS = Path(__file__).parent / "lockstep_faults.py"
+FAULTS = Path(__file__).parent / "support" / "lockstep_faults.py"
 
 
 def run(tmp_path: Path, fmu: Path, *overrides: str, transport: str = "inproc",
@@ -203,7 +206,7 @@ def test_realtime_paces_to_the_wall_clock(tmp_path, single_wheel_rig_fmu):
 def test_udp_with_5_percent_loss_is_bit_identical_to_zeromq(tmp_path, single_wheel_rig_fmu):
     """A relay drops 5 % of datagrams each way: resends cost time, never a step or a tick."""
     from cosim.transport import parse_endpoint
-    from lossy_udp_proxy import LossyProxy
+    from support.lossy_udp_proxy import LossyProxy
     reference = table(run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="zmq",
                           name="zmq"))
     server = free_endpoint("udp")

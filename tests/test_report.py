@@ -10,7 +10,7 @@ import pytest
 
 from cosim import metrics as mx
 from cosim import report
-from synthetic_runs import write_run
+from support.synthetic_runs import write_run
 
 FIGURES = (("5.2a", "Path over the terrain"), ("5.3", "Velocity tracking"),
            ("5.4", "Rover-level command terms"), ("5.5", "Wheel forces: least squares, optimized, achieved"),

@@ -24,8 +24,8 @@ from cosim import rover_signals
 from cosim.plant import FmuPlant, PlantError
 from cosim.rover_start import equilibrium_parameters
 
-import rover_plant_reference as ref
-from rover_plant_runs import STEP, ports, run
+from support import rover_plant_reference as ref
+from support.rover_plant_runs import STEP, ports, run
 
 MP = ref.lumped_mass_properties()
 M_TOTAL = MP.m_body + float(np.sum(MP.m_bogie))
@@ -260,27 +260,55 @@ def test_start_on_uneven_ground_balances_the_normal_forces(rover_plant_fmu):
     assert np.max(np.abs(residual)) < 1e-6 * M_TOTAL * G
 
 
-# ---------------------------------------------------------------- issue test 3: slope hold
-def test_slope_hold_on_10_degrees(rover_plant_fmu):
+# ---------------------------------------------------------------- issue test 3: slope creep
+def test_slope_creep_follows_the_regularized_friction_laws_3_85_3_86(rover_plant_fmu):
     """Issue test 3. On a uniform 10 deg plane (kink far behind), yawed 0.5 rad off the
     gradient, wheels held by the rate servo at 0 rad/s and steering at 0 rad. The
-    friction of the synthesis model is velocity based, so the rover creeps; once
-    steady (2.5-3 s), the tangential contact forces (summed in inertial axes with the
-    reference's kinematics from the s-frame outputs) balance m*g*sin(10 deg) to 1 %,
-    and the normal forces m*g*cos(10 deg) to 1 %."""
+    friction of the synthesis model is velocity based, so the rover creeps downhill.
+
+    Prediction (written here from (3.85), (3.86)): in a steady slide without rotation
+    every contact point has the same velocity, so sum_i F_N,i tan(phi) tanh(k v) =
+    m g cos(alpha) tan(phi) tanh(k v), and the balance with gravity along the wheel
+    heading t_x and across it t_y (both in the plane) gives
+        v_slip = atanh(tan(alpha) (t_x . u) / tan(phi_SS)) / k_vx,
+        v_y    = atanh(tan(alpha) |t_y . u| / tan(phi_MS)) / k_vy,
+    u the uphill direction; t_x is the rover's x projected onto the plane (in-plane angle
+    0.494 rad from the gradient for 0.5 rad of yaw). That is 30.1 mm/s of slip and 32.3 mm/s
+    across: 4.4 cm/s of creep. Over 2.5-3 s the mean slip velocity of the six wheels and the
+    rover's velocity along t_y equal the prediction to 1e-3 relative: the prediction
+    neglects the wheel-rate servo's residual rate and the tilt of the steering axes by
+    the bogie angles, both of the order of 1e-4 (rad/s * r against 30 mm/s, rad).
+    (Measured 4.4e-5 and 3.8e-6.) The velocity points downhill.
+
+    The mean contact forces (summed in inertial axes with the reference's kinematics from
+    the s-frame outputs) balance m*g*sin(10 deg) tangentially and m*g*cos(10 deg) normally
+    to 1 % (a steady slide is an equilibrium of forces)."""
     alpha = math.radians(10.0)
     terrain = {"terrain": 1, "kink_position": -100.0, "kink_angle": alpha}
     start = equilibrium(rover_plant_fmu, yaw=0.5, **terrain) | {"drive_mode": 1, "steer_mode": 1}
-    record = ports("F_s_x") + ports("F_s_y") + ports("F_s_z") + ports("rpy", 3) + ports("q_b", 3)
+    record = (ports("F_s_x") + ports("F_s_y") + ports("F_s_z") + ports("rpy", 3) + ports("q_b", 3)
+              + ports("slip_velocity") + ports("v_r", 3))
     out = run(rover_plant_fmu, start, 3000, record)
     uphill = np.array([math.cos(alpha), 0, math.sin(alpha)])
     normal = np.array([-math.sin(alpha), 0, math.cos(alpha)])
-    totals = []
+    totals, creep = [], []
     for row in out[2500:]:
         R = ref.rpy_matrix(row[18:21])
         forces = [R @ ref.bogie_rotation(ref.BOGIE_OF_WHEEL[i], row[21 + ref.BOGIE_OF_WHEEL[i]])
                   @ row[[i, 6 + i, 12 + i]] for i in range(6)]
         totals.append(np.sum(forces, axis=0))
+        t_x = R[:, 0] - (R[:, 0] @ normal) * normal
+        t_x /= np.linalg.norm(t_x)
+        t_y = np.cross(normal, t_x)
+        velocity = R @ row[30:33]
+        creep.append([np.mean(row[24:30]), velocity @ t_y, t_x @ uphill, t_y @ uphill, velocity @ uphill])
+    slip, lateral, tx_up, ty_up, v_up = np.mean(creep, axis=0)
+    pp = ref.PlantParameters()
+    predicted_slip = math.atanh(math.tan(alpha) * tx_up / math.tan(pp.phi_SS)) / pp.k_vx
+    predicted_lateral = math.atanh(math.tan(alpha) * abs(ty_up) / math.tan(pp.phi_MS)) / pp.k_vy
+    assert slip == pytest.approx(predicted_slip, rel=1e-3)
+    assert abs(lateral) == pytest.approx(predicted_lateral, rel=1e-3)
+    assert v_up < 0 and np.sign(lateral) == -np.sign(ty_up), "the creep is downhill"
     total = np.mean(totals, axis=0)
     weight = M_TOTAL * G
     tangential = total - (total @ normal) * normal

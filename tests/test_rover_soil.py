@@ -26,9 +26,9 @@ from cosim.plant import FmuPlant, PlantError
 from cosim.rover_start import StartError, equilibrium_parameters
 from cosim.scenario import ScenarioError, load_scenario
 
-import rover_plant_reference as ref
-from rover_plant_runs import STEP, ports, run
-import terramechanics_reference as tr
+from support import rover_plant_reference as ref
+from support.rover_plant_runs import STEP, ports, run
+from support import terramechanics_reference as tr
 
 SCENARIOS = Path(__file__).parents[1] / "scenarios"
 MP = ref.lumped_mass_properties()
@@ -54,15 +54,18 @@ SERVO_DRIVE[12:18] = WHEEL_RATE
 @pytest.mark.parametrize("contact", [0, 1, 2, MIX], ids=["synthesis", "terra", "bekker", "mix"])
 def test_released_at_rest_the_rover_neither_drops_nor_drifts(rover_plant_fmu, contact):
     """The start of cosim.rover_start at the origin of flat ground, released at rest, 2 s:
-    the rover frame origin moves by less than 1 mm vertically (measured <= 1.2e-16 m) and
-    1e-6 m horizontally (<= 2.3e-15 m), and the normal forces sum to m*g within 1e-3
-    relative at every tick (measured <= 1.6e-13); every wheel stays in contact."""
+    an equilibrium start stays where it is, so the rover frame origin moves by less than
+    1e-9 m (vertically and horizontally; measured <= 1.2e-16 m and 2.3e-15 m) and the
+    normal forces sum to m*g within 1e-9 relative at every tick (measured <= 1.6e-13).
+    cosim.rover_start bounds the residual forces by 1e-9 N (1e-14 m on k_s = 1e5 N/m), so
+    1e-9 is far above what a right start does and far below what a wrong one does (a 1 %
+    load error on k_s = 1e5 N/m is a 0.1 mm drop); every wheel stays in contact."""
     start = equilibrium_parameters(rover_plant_fmu, parameters=models(contact))
     out = run(rover_plant_fmu, start, 2000, ports("F_c_N") + ports("r_0", 3))
     normal, position = out[:, :6], out[:, 6:9]
-    assert np.max(np.abs(position[:, 2] - position[0, 2])) < 1e-3
-    assert np.max(np.abs(position[:, :2] - position[0, :2])) < 1e-6
-    assert np.max(np.abs(normal.sum(axis=1) / (M_TOTAL * G) - 1)) < 1e-3
+    assert np.max(np.abs(position[:, 2] - position[0, 2])) < 1e-9
+    assert np.max(np.abs(position[:, :2] - position[0, :2])) < 1e-9
+    assert np.max(np.abs(normal.sum(axis=1) / (M_TOTAL * G) - 1)) < 1e-9
     assert np.all(normal > 0)
 
 

@@ -10,7 +10,7 @@ from fmpy.validation import validate_fmu
 from cosim.plant import FmuPlant
 from cosim.single_wheel_rig import RIG_PARAMETERS
 
-import single_wheel_rig_reference as ref
+from support import single_wheel_rig_reference as ref
 
 STATES = ["x", "z", "vx", "vz", "omega", "xi"]
 STEP = 1e-3  # s, communication step

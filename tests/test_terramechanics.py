@@ -16,8 +16,8 @@ from scipy.optimize import brentq
 from cosim.plant import FmuPlant
 from cosim.single_wheel_rig import RigRun, plot_rig, rig_parameters, run_rig, slip_ratio
 
-import single_wheel_rig_reference as rig
-import terramechanics_reference as tr
+from support import single_wheel_rig_reference as rig
+from support import terramechanics_reference as tr
 
 STEP = 1e-3                     # s, communication step
 TERRA = rig_parameters(1)       # the Section 3.6.3 rig on TerRA soil (kinks at 0.32 m and 0.86 m)

@@ -32,7 +32,7 @@ if __name__ == "__main__":
 from cosim.transport import (Channel, EndpointInUse, TransportError, TransportTimeout,  # noqa: E402
                              connect, free_endpoint, listen, parse_endpoint)
 from cosim.transport import udp_channel  # noqa: E402
-from lossy_udp_proxy import LossyProxy  # noqa: E402
+from support.lossy_udp_proxy import LossyProxy  # noqa: E402
 
 QUIT = b"quit"
 TIMEOUT = 30.0            # per reply in the correctness tests: no test waits this long unless broken

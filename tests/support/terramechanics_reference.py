@@ -27,7 +27,7 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import quad
 
-import single_wheel_rig_reference as rig
+from support import single_wheel_rig_reference as rig
 
 STATES = ("x", "z", "vx", "vz", "omega", "xi", "d_nEff", "d_peak", "j_m", "x_m", "s_res")
 
