@@ -22,6 +22,7 @@ REPO = Path(__file__).parents[1]
 NOMINAL = REPO / "scenarios" / "nominal.toml"
 
 
+@pytest.mark.slow
 def test_demo_steps_run_on_a_shortened_scenario(tmp_path):
     """``make demo``'s job (three runs and the report) on 1 s of the nominal scenario."""
     out = tmp_path / "demo"

@@ -102,6 +102,15 @@ def start_faulty_controller(mode: str, tick: int, kind: str = "zmq") -> tuple[st
     return endpoint, process
 
 
+@pytest.fixture(scope="module")
+def clean_rig_run(tmp_path_factory, single_wheel_rig_fmu):
+    """The 2 s rig run that the fault tests abort, in-process and without a fault."""
+    outcome = run(tmp_path_factory.mktemp("clean"), single_wheel_rig_fmu, "duration=2.0")
+    assert outcome.status == "completed", outcome.reason
+    return table(outcome)
+
+
+@pytest.mark.parametrize("kind", ["zmq", "udp", "shm"])
 @pytest.mark.parametrize("mode, reason", [
     ("die", "tick 700: no command frame within 2 s: controller at"),
     ("hang", "tick 700: no command frame within 2 s: controller at"),
@@ -109,17 +118,24 @@ def start_faulty_controller(mode: str, tick: int, kind: str = "zmq") -> tuple[st
     ("short", "tick 700: malformed command frame"),
 ])
 def test_faulty_controller_aborts_and_keeps_every_completed_tick(tmp_path, single_wheel_rig_fmu,
-                                                                  mode, reason):
-    endpoint, process = start_faulty_controller(mode, 700)
+                                                                  clean_rig_run, mode, reason, kind):
+    """A controller that fails at tick 700: the run aborts with the reason, and the 700 kept
+    rows equal the first 700 rows of the clean run bit for bit in every column (not only the
+    tick column), over ZeroMQ, UDP and shared memory."""
+    endpoint, process = start_faulty_controller(mode, 700, kind)
     try:
-        outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="zmq",
+        outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport=kind,
                       attach=endpoint)
     finally:
         process.kill()
         process.wait()
     assert (outcome.status, outcome.last_tick, outcome.exit_code) == ("aborted", 699, 1)
     assert outcome.reason.startswith(reason), outcome.reason
-    assert np.array_equal(table(outcome)["tick"], np.arange(700))
+    rows = table(outcome)
+    assert np.array_equal(rows["tick"], np.arange(700))
+    assert rows.keys() == clean_rig_run.keys()
+    for name, values in clean_rig_run.items():
+        assert values[:700].tobytes() == rows[name].tobytes(), name
     record = run_json(outcome)
     assert record["status"] == "aborted" and record["last_tick"] == 699 and record["rows"] == 700
 
@@ -203,6 +219,7 @@ def test_realtime_paces_to_the_wall_clock(tmp_path, single_wheel_rig_fmu):
     assert timing["rtf_total"] <= 1.0 + 1e-6 and timing["overruns"] >= 0
 
 
+@pytest.mark.slow
 def test_udp_with_5_percent_loss_is_bit_identical_to_zeromq(tmp_path, single_wheel_rig_fmu):
     """A relay drops 5 % of datagrams each way: resends cost time, never a step or a tick."""
     from cosim.transport import parse_endpoint
@@ -224,4 +241,67 @@ def test_udp_with_5_percent_loss_is_bit_identical_to_zeromq(tmp_path, single_whe
     assert proxy.dropped["request"] > 50 and proxy.dropped["reply"] > 50, proxy.dropped
     rows = table(outcome)
     for name, values in reference.items():
+        assert values.tobytes() == rows[name].tobytes(), name
+
+
+# ---------------------------------------------------------------- a controller that reads its sensors
+NOMINAL = REPO / "scenarios" / "nominal.toml"
+ICR_SHORT = ['controller.name="icr"', "controller.params={}", "duration=1.0", "trajectory.tau=0.1",
+             "trajectory.steps=[{t = 0.0, v_x = 0.03, v_y = 0.01, w_z = 0.03}]"]
+
+
+def icr_run(tmp_path: Path, fmu: Path, transport: str, name: str, attach: str | None = None,
+            extra: tuple = ()):
+    scenario = load_scenario(NOMINAL, ICR_SHORT + list(extra))
+    return run_scenario(scenario, fmu, tmp_path / name, transport=transport, attach=attach)
+
+
+@pytest.fixture(scope="module")
+def icr_reference(tmp_path_factory, rover_plant_fmu):
+    """1 s of the RoverPlant with the ICR controller in-process: forward, sideways and turning
+    from t = 0 (the reference filter at tau = 0.1 s), so every command depends on the sensors."""
+    outcome = icr_run(tmp_path_factory.mktemp("icr"), rover_plant_fmu, "inproc", "inproc")
+    assert outcome.status == "completed", outcome.reason
+    rows = table(outcome)
+    commands = np.column_stack([rows[f"omega_cmd[{i}]"] for i in range(1, 7)]
+                               + [rows[f"delta_cmd[{i}]"] for i in range(1, 7)])
+    assert np.ptp(commands[500:], axis=0).min() > 0, "every command moves with the sensors"
+    return rows
+
+
+@pytest.mark.parametrize("transport, udp_poll", [("zmq", "block"), ("zmq-ipc", "block"),
+                                                 ("udp", "block"), ("udp", "busy"), ("shm", "block")])
+def test_icr_on_the_rover_plant_is_bit_identical_over_every_transport(tmp_path, rover_plant_fmu,
+                                                                      icr_reference, transport, udp_poll):
+    """The ICR controller uses its sensor frame (unlike ``openloop``): a garbled, stale or
+    reordered sensor value changes the commands and with them every later row. Over each
+    transport, with the controller in its own process, the table equals the in-process run
+    bit for bit (sensors, reference, commands, diagnostics)."""
+    outcome = icr_run(tmp_path, rover_plant_fmu, transport, transport, extra=(f'bus.udp_poll="{udp_poll}"',))
+    assert outcome.status == "completed", outcome.reason
+    rows = table(outcome)
+    assert rows.keys() == icr_reference.keys()
+    for name, values in icr_reference.items():
+        assert values.tobytes() == rows[name].tobytes(), name
+
+
+def test_icr_over_udp_with_5_percent_loss_is_bit_identical(tmp_path, rover_plant_fmu, icr_reference):
+    """A relay drops 5 % of datagrams each way between the orchestrator and an ICR controller
+    process: resends cost time, never a sensor value, a step or a tick."""
+    from cosim.transport import parse_endpoint
+    from support.lossy_udp_proxy import LossyProxy
+    server = free_endpoint("udp")
+    controller = subprocess.Popen([sys.executable, "-m", "cosim.cli", "controller", "serve",
+                                   "--endpoint", server], cwd=REPO)
+    proxy = LossyProxy(parse_endpoint(server).port, drop=0.05, seed=5)
+    proxy.start()
+    try:
+        outcome = icr_run(tmp_path, rover_plant_fmu, "udp", "udp-lossy", attach=proxy.endpoint)
+    finally:
+        proxy.stop()
+        controller.wait(10)
+    assert outcome.status == "completed", outcome.reason
+    assert proxy.dropped["request"] > 20 and proxy.dropped["reply"] > 20, proxy.dropped
+    rows = table(outcome)
+    for name, values in icr_reference.items():
         assert values.tobytes() == rows[name].tobytes(), name

@@ -172,6 +172,7 @@ def _energies(fmu, parameters: dict, seconds: float, every: int = 10) -> np.ndar
     return np.array([ref.energy(MP, pp, ref.State.from_vector(x)) for x in states])
 
 
+@pytest.mark.slow
 def test_energy_is_conserved_without_damping_friction_and_actuators(rover_plant_fmu):
     """Issue test 1. Contact damping, friction, scrubbing and actuator torques off; the
     rover is dropped on the spring ground and bounces for 5 s. The energy (kinetic

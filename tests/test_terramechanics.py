@@ -68,6 +68,7 @@ def figure_39(single_wheel_rig_fmu):
 
 # --------------------------------------------------------------------- TerRA: reference
 
+@pytest.mark.slow
 def test_terra_matches_the_scipy_reference(single_wheel_rig_fmu):
     """FMU (RK4, 0.25 ms sub-steps) against DOP853 (rtol 1e-11) on the 30 s Section 3.6.3 run.
 
@@ -93,6 +94,7 @@ def test_terra_matches_the_scipy_reference(single_wheel_rig_fmu):
             assert after_drop[:, i].max() <= 2e-5, (name, after_drop[:, i].max())
 
 
+@pytest.mark.slow
 def test_terra_rk4_converges_on_the_reference_and_runs_at_1_ms(single_wheel_rig_fmu):
     """Halving the RK4 sub-step twice (0.5 ms -> 0.125 ms) shrinks the error against DOP853 at
     least 4 times (x, vx, d_nEff over 12 s); at the dissertation's 1 ms step the run stays
@@ -111,6 +113,7 @@ def test_terra_rk4_converges_on_the_reference_and_runs_at_1_ms(single_wheel_rig_
     assert np.all(errors[1e-3] <= 1e-3), errors[1e-3]
 
 
+@pytest.mark.slow
 def test_terra_fmu_and_reference_make_the_same_rk4_steps(single_wheel_rig_fmu):
     """The same fixed RK4 (1 ms, one step per tick) in numpy and in the FMU agree to 1e-9:
     the Modelica and the reference equations are the same, to round-off, over 12 s."""
