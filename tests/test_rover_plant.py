@@ -114,8 +114,13 @@ def test_contact_points_follow_the_dh_chains_of_table_3_1(rover_plant_fmu):
 
 def test_mass_properties_give_the_composite_of_table_5_1(rover_plant_fmu):
     """The FMU's lumped bodies equal those computed from the part list (1e-12), and the
-    composite is 100 kg with CoG at the rover origin and inertia diag(37.5, 37.5, 37.5)
-    kg m^2 at q_b = 0 (1e-9); the brief allows 5 %."""
+    total is Table 5.1's 100 kg. At q_b = 0 the composite CoG at the rover origin and the
+    inertia diag(37.5, 37.5, 37.5) kg m^2 hold by construction of the part list (the main
+    body takes the rest), so they only guard the reference; the composite away from
+    q_b = 0 is checked against the FMU's dynamics in
+    test_rover_plant_invariants.py::test_momentum_is_conserved_in_the_air_without_gravity
+    (the CoG of the reference's composite at the FMU's bogie angles up to 1.3 rad moves on
+    a straight line, 1e-9 m)."""
     names = (["m_body"] + ports("com_body", 3) + [f"I_body[{a},{b}]" for a in (1, 2, 3) for b in (1, 2, 3)]
              + ports("m_bogie", 3) + [f"com_bogie[{j},{k}]" for j in (1, 2, 3) for k in (1, 2, 3)]
              + [f"I_bogie[{j},{a},{b}]" for j in (1, 2, 3) for a in (1, 2, 3) for b in (1, 2, 3)])
@@ -135,15 +140,21 @@ def test_accelerations_match_a_lagrange_reference(rover_plant_fmu, seed, terrain
     """der(v_r), der(w_r), der(qd_b) at a random moving state in contact equal the
     accelerations of Lagrange's equations in (r_0, rpy, q_b) with complex-step
     Jacobians of the DH kinematics (rover_plant_reference), to 1e-8 of their size.
-    This checks M(q), h(q, u), the Jacobians and the contact forces together."""
+    This checks M(q), h(q, u), the Jacobians and the contact forces together. The
+    drive and steering axes (torque commands 0): der(omega) = -r F_x/I_y (3.27) with the
+    reference's F_x, der(delta_dot) = -T_res,max tanh(k_delta delta_dot)/I_z (3.28), to
+    1e-10 relative (the force agreement). The contact law itself is covered by the
+    invariants of test_rover_plant_invariants.py (passivity, momentum, signs)."""
     rng = np.random.default_rng(seed)
     s = ref.State(r_0=np.array([0.3, -0.2, 0.592]), rpy=rng.normal(0, 0.05, 3), v_r=rng.normal(0, 0.1, 3),
                   w_r=rng.normal(0, 0.1, 3), q_b=rng.normal(0, 0.05, 3), qd_b=rng.normal(0, 0.2, 3),
                   delta=rng.normal(0, 0.5, 6), delta_dot=rng.normal(0, 0.1, 6), omega=rng.normal(0, 0.3, 6))
     parameters = s.start_parameters() | terrain
     names = [f"der({n}[{k}])" for n in ("v_r", "w_r", "qd_b") for k in (1, 2, 3)]
+    axes = [f"der({n}[{i}])" for n in ("omega", "delta_dot") for i in range(1, 7)]
     with FmuPlant(rover_plant_fmu, STEP, parameters) as plant:
         fmu_acc = plant.get(names)
+        fmu_axes = plant.get(axes)
         fmu_force = plant.get(ports("F_c_N") + ports("F_c_x") + ports("F_c_y"))
     pp = ref.PlantParameters.from_fmu(parameters)
     contact = ref.contact(pp, s)
@@ -152,6 +163,9 @@ def test_accelerations_match_a_lagrange_reference(rover_plant_fmu, seed, terrain
     acc = ref.accelerations(MP, pp, s)
     expected = np.concatenate([acc["v_r"], acc["w_r"], acc["qd_b"]])
     assert np.max(np.abs(fmu_acc - expected)) < 1e-8 * np.max(np.abs(expected))
+    drive = -ref.R_WHEEL * contact.F_x / pp.I_drive
+    steering = -pp.T_res_max * np.tanh(pp.k_delta * s.delta_dot) / pp.I_steer
+    assert np.allclose(fmu_axes, np.concatenate([drive, steering]), rtol=1e-10, atol=1e-10)
 
 
 # ---------------------------------------------------------------- issue test 1: energy
