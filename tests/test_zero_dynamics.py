@@ -148,3 +148,73 @@ def test_cli_prints_the_eigenvalues_as_json():
     real = sorted(json.loads(out)["eigenvalues_real"], reverse=True)
     expected = [0, -16.5295, -16.5646, -16.7076, -294.7720, -347.7298, -363.9478]
     assert max(abs(a - b) for a, b in zip(real, expected)) < 5e-5
+
+
+# ---------------------------------------------------------------- q_b != 0 against the plant reference
+def _reference_zero_dynamics(q_b, z_g, k_s=1e5, mass=100.0, inertia=37.5):
+    """f(eta~) of (4.31) written from the rigid-body equations with the plant reference's
+    kinematics (support/rover_plant_reference: DH chains of Table 3.1, R = Rz Ry Rx and the
+    body-rate matrix from R' dR/dt), not with controller.kinematics / rover_level:
+    outputs zeroed (v_x = v_y = w_z = 0), normal forces F_i = k_s d_i + k_d d_i' (3.67)-(3.69)
+    along the steering axes e_z,si at the contact points, flat soil at z_g, gravity; the
+    translational rows m v' = -m w x v + m R' g + sum F_i e_i, the rotational rows
+    Theta w' = sum p_i x F_i e_i (the synthesis model (3.26) has no gyroscopic term; it is
+    of second order at eta~ = 0), the angles from rpy' = E^-1 w, r_z' = (R v)_z (4.26)."""
+    from support import rover_plant_reference as ref
+    k_d = 2.0 * math.sqrt(k_s * mass)
+    frames = [ref.rover_to_contact(i, np.asarray(q_b, dtype=float)) for i in range(6)]
+    points = np.array([T[:3, 3] for T in frames])
+    axes = np.array([T[:3, 2] for T in frames])
+
+    def f(eta):
+        v = np.array([0.0, 0.0, eta[0]])
+        w = np.array([eta[1], eta[2], 0.0])
+        rpy, r_z = eta[3:6], eta[6]
+        R = ref.rpy_matrix(rpy)
+        e_z = R[2]                                           # inertial z in rover axes
+        cos_beta = axes @ e_z
+        d = cos_beta * (z_g - (r_z + points @ e_z))
+        d_dot = cos_beta * (-(v + np.cross(w, points)) @ e_z)
+        F = (k_s * d + k_d * d_dot)[:, None] * axes
+        v_dot = -np.cross(w, v) + R.T @ np.array([0.0, 0.0, -9.81]) + F.sum(axis=0) / mass
+        w_dot = np.cross(points, F).sum(axis=0) / inertia
+        rpy_dot = np.linalg.solve(ref._body_rate_matrix(rpy), w)
+        return np.concatenate([[v_dot[2]], w_dot[:2], rpy_dot, [(R @ v)[2]]])
+    return f
+
+
+def _reference_soil_heights(q_b) -> np.ndarray:
+    """Minimum-norm z_g with f(0) = 0: the affine map z_g -> f(0) from unit steps, lstsq."""
+    f0 = _reference_zero_dynamics(q_b, np.zeros(6))(np.zeros(7))
+    G = np.stack([_reference_zero_dynamics(q_b, e)(np.zeros(7)) - f0 for e in np.eye(6)], axis=1)
+    return np.linalg.lstsq(G, -f0, rcond=None)[0]
+
+
+def _sorted(lam):
+    return lam[np.lexsort((lam.imag, lam.real))]
+
+
+@pytest.mark.parametrize("q_b", [(0.2, -0.1, 0.15), (-0.35, 0.25, 0.3), (0.6, 0.0, -0.4)])
+@pytest.mark.parametrize("soil", ["equilibrium", "fixed"])
+def test_eigenvalues_away_from_zero_bogie_angles_match_the_plant_reference(q_b, soil):
+    """The eigenvalues of A_lin (4.36) at q_b != 0 (where nothing was fitted) equal those of a
+    central-difference linearization (h = 1e-6) of the zero dynamics rebuilt from the plant
+    reference's kinematics, with soil heights re-solved for q_b ('equilibrium', the soil
+    heights also compared, 1e-12 m) or held at the q_b = 0 ones (Figure 4.3, 'fixed').
+    Tolerance 1e-6 of max |lambda| (~360 1/s): central differences give A to ~1e-8 of max |A|
+    (test_complex_step_jacobian_agrees_with_central_differences), and the eigenvalues are
+    simple (the closest pair ~0.03 1/s apart), so they move by about that much."""
+    q_b = np.array(q_b)
+    if soil == "equilibrium":
+        z_g = zd.equilibrium_soil_heights(MODEL, zd.Geometry.at(q_b))
+        z_ref = _reference_soil_heights(q_b)
+        assert np.max(np.abs(z_g - z_ref)) < 1e-12
+    else:
+        z_g = z_ref = Z_G0
+    A = zd.linearize(MODEL, zd.Geometry.at(q_b), z_g)
+    f = _reference_zero_dynamics(q_b, z_ref)
+    h = 1e-6
+    A_ref = np.stack([(f(h * e) - f(-h * e)) / (2 * h) for e in np.eye(7)], axis=1)
+    lam, lam_ref = _sorted(np.linalg.eigvals(A)), _sorted(np.linalg.eigvals(A_ref))
+    assert np.max(np.abs(lam - lam_ref)) < 1e-6 * np.max(np.abs(lam_ref))
+    assert np.max(np.abs(A - A_ref)) < 1e-8 * np.max(np.abs(A_ref))
