@@ -313,3 +313,40 @@ def test_rig_run_and_figure_with_terra(single_wheel_rig_fmu, tmp_path):
     assert synthesis.attrs["contact_model"] == 0
     assert np.all(synthesis["sinkage_nEff"] == 0)
     assert np.array_equal(synthesis["sinkage_eff"], synthesis["sinkage"])
+
+
+# --------------------------------------------------------------------- TerRA: analytic limits
+def test_terra_stall_on_20_deg_meets_full_shear_traction_and_the_passive_resistance_3_64(single_wheel_rig_fmu):
+    """A wheel on a uniform 20 deg slope (the rig run's soil, 10 N resisting force), its servo at
+    0.5 rad/s from 2 s, stalls in its rut and spins in place; over 7-8 s (v_t ~ 0, slip 100 %):
+
+    * traction at full shear: (3.63) tends to F_N tan(phi) (c = 0) as the shear length j_m
+      grows and the shear point x_m falls to 0: 1 - share = exp(-u) + (x_m/x_e)(g(u) - exp(-u))
+      with u = |j_m|/k_j and g(u) = (1 - exp(-u))/u <= 1, so |F_tr/(F_N tan(phi)) - 1| <=
+      exp(-|j_m|/k_j) + x_m/x_e from the FMU's states (1.6e-3 falling to 6e-4 here), plus the traction
+      tanh(v_sl/k_v) of (3.66), 1 - tanh(12.5) = 3e-11;
+    * the passive earth pressure (3.64) with c = 0: F_res,max = b_res rho g d^2 K^2 / 2,
+      K = tan(pi/4 + phi/2), d the total sinkage (1e-12 relative);
+    * the wheel stalls because its rut holds it: the resistance that keeps the carriage in
+      place, the traction surplus over the load, F_tr - (F_N sin(beta) + F_resist)/cos(beta)
+      (static balance along the slope to m |v_x'|/cos(beta), the carriage sinking at 0.1 mm/s^2;
+      twice that for the finite-difference v_x'), is below F_res,max (3.64)."""
+    values = {**TERRA, "alpha_0": np.deg2rad(20.0), "x_kink1": 1e3, "x_kink2": 2e3}
+    names = ("vx", "v_sl", "F_N", "F_x", "beta", "penetration", "terra_F_tr", "terra_F_res",
+             "terra_F_res_max", "j_m", "x_m", "terra_length", "tangential_speed")
+    run = run_fmu(single_wheel_rig_fmu, values, 8.0, inputs=rig_inputs(0.5, 10.0, 2.0), names=names)
+    window = run["time"] >= 7.0
+    w = {n: run[n][window] for n in names}
+    assert np.max(np.abs(w["tangential_speed"])) < 1e-4 and np.min(w["v_sl"]) > 0.06, "stalled, spinning"
+    tan_phi = np.tan(np.radians(28.0))                      # phi = 28 deg, c = 0 (loose dry sand)
+    full_shear = w["F_N"] * tan_phi
+    bound = np.exp(-np.abs(w["j_m"]) / 0.04) + w["x_m"] / w["terra_length"] + 1e-10
+    assert np.all(np.abs(w["terra_F_tr"] / full_shear - 1) <= bound)
+    assert np.max(bound) < 2e-3, "the limit is reached (within 0.2 %)"
+    K = np.tan(np.pi / 4 + np.radians(28.0) / 2)
+    passive = 1.0 * 0.5 * 1500.0 * 9.81 * w["penetration"] ** 2 * K ** 2
+    assert np.allclose(w["terra_F_res_max"], passive, rtol=1e-12, atol=0)
+    holding = w["terra_F_tr"] - (w["F_N"] * np.sin(w["beta"]) + 10.0) / np.cos(w["beta"])
+    accel = np.abs(np.gradient(run["vx"], STEP)[window])
+    assert np.all(np.abs(w["terra_F_res"] - holding) <= 2 * 16.67 * accel / np.cos(w["beta"]) + 1e-9)
+    assert np.all((0 < holding) & (holding < w["terra_F_res_max"]))
