@@ -228,7 +228,8 @@ def test_static_equilibrium_on_flat_ground(rover_plant_fmu):
       reference within 2 %, in its "rigid bogies" form (bogie weights where they
       act, (3.73) with the contact forces at the contact points). The form as
       printed (massless bogies, (3.73) with the forces at the pivots) is the
-      controller's model error: 8.7 % on the rear wheels, held to 10 % here;
+      controller's model error: the plant's deviation from it is the difference of
+      the two forms of the reference (8.7 % on the rear wheels), to the 2 % above;
     * the rover frame origin moves vertically by less than 0.1 mm.
     """
     start = equilibrium(rover_plant_fmu, x=-2.6, y=0.4, yaw=0.6, terrain=1)
@@ -240,7 +241,8 @@ def test_static_equilibrium_on_flat_ground(rover_plant_fmu):
     estimate = ref.quasi_static_normal_forces(MP, ref.PlantParameters(), *pose)
     assert np.max(np.abs(normal[-1] / estimate - 1)) < 0.02
     printed = ref.quasi_static_normal_forces(MP, ref.PlantParameters(), *pose, form="dissertation")
-    assert np.max(np.abs(normal[-1] / printed - 1)) < 0.10
+    assert np.allclose(normal[-1] / printed, estimate / printed, rtol=0.02, atol=0)
+    assert np.max(np.abs(estimate / printed - 1)) > 0.05, "the forms differ (by 8.7 %)"
     assert np.max(np.abs(out[:, 8] - out[0, 8])) < 1e-4
 
 

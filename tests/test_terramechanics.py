@@ -25,7 +25,7 @@ BEKKER = rig_parameters(2)
 SOIL = tr.TerraParameters()
 D_STAR = (16.67 * 9.81 / SOIL.k_s) ** (1 / SOIL.k_exp)   # m, minimum sinkage (3.52), 25.4 mm
 SIGNALS = ("x", "vx", "omega", "v_sl", "sinkage", "sinkage_eff", "sinkage_nEff", "beta",
-           "d_peak", "terra_layer", "tangential_speed", "F_N")
+           "d_peak", "terra_layer", "tangential_speed", "F_N", "penetration", "terra_F_tr", "terra_F_res")
 
 
 def rig_inputs(omega_cmd: float = 0.5, F_resist: float = 10.0, t_drive: float = 2.0):
@@ -187,16 +187,31 @@ def test_a_moving_wheel_sheds_excess_sinkage(figure_39):
     assert at(figure_39, 4.0, "sinkage_nEff") <= 0.1 * spun
 
 
-def test_the_drop_holds_the_wheel_before_it_moves(figure_39):
+def test_the_drop_holds_the_wheel_until_its_traction_surplus_reaches_3_64(figure_39):
     """Slip and traction force, resistance: after the drop the wheel spins at high slip before
     the built-up traction overcomes the resistance of its deep rut (Figure 3.9 at 2-3 s).
 
-    Criteria: slip >= 70 % over 2.1-2.4 s, the wheel has moved less than 10 mm by 2.5 s,
-    and by 3 s it rolls at below 20 % slip. Measured: 78.7 %, 5.9 mm, 12.3 %.
-    """
+    Criteria from the model's laws, not from the run: the rut holds the wheel while the
+    traction surplus F_tr - F_resist is below the passive earth pressure (3.64),
+    F_res,max = b_res rho g d^2 K^2 / 2 (c = 0, K = tan(pi/4 + phi/2), d the total sinkage,
+    computed here): up to the first tick t_b where the surplus reaches it the resistance
+    (3.65), (3.66) is below its limit and follows the surplus, so the carriage only creeps;
+    from t_b on the resistance reaches its limit (1e-9), the wheel breaks away and its speed
+    at least doubles within 0.2 s. By 3 s it rolls at below 20 % slip: the steady analysis of the
+    rig's soil gives 16 % on level ground (SingleWheelRig.mo, Section 3.6.3 parameters).
+    Measured: t_b = 2.50 s, creep 9-14 mm/s before, 57 mm/s at 2.7 s, 12.3 % at 3 s."""
     t = figure_39["time"]
-    assert slip(figure_39)[(t >= 2.1) & (t <= 2.4)].min() >= 70
-    assert at(figure_39, 2.5, "x") - at(figure_39, 2.0, "x") < 0.01
+    K = np.tan(np.pi / 4 + np.radians(28.0) / 2)
+    passive = 0.5 * 1500.0 * 9.81 * figure_39["penetration"] ** 2 * K ** 2
+    surplus = figure_39["terra_F_tr"] - 10.0
+    driving = t >= 2.0
+    t_b = t[driving][np.argmax(surplus[driving] >= passive[driving])]
+    assert 2.0 < t_b < 3.0
+    held = driving & (t < t_b)
+    assert np.all(np.abs(figure_39["terra_F_res"][held]) < passive[held])
+    after = (t >= t_b) & (t < t_b + 0.2)
+    assert np.max(figure_39["terra_F_res"][after] / passive[after]) > 1 - 1e-9, "saturated"
+    assert at(figure_39, t_b + 0.2, "tangential_speed") > 2 * at(figure_39, t_b, "tangential_speed")
     assert slip(figure_39)[3000] < 20
 
 
