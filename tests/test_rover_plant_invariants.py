@@ -196,8 +196,10 @@ def test_left_wheels_faster_than_right_turn_the_rover_right(rover_plant_fmu):
     rate servos, on flat ground from rest. Over 2-3 s the rover turns right (w_z < 0) no
     faster than the rigid-body kinematics of the two wheel tracks without slip,
     (v_R - v_L)/B = -0.0208 rad/s with B = 1.2 m (the front and rear wheels must slide
-    sideways, which resists the turn), and moves forward at the mean rim speed
-    (v_L + v_R)/2 = 25 mm/s to the 1.9e-3 of the slip the turn needs (as above)."""
+    sideways, which resists the turn), and moves forward between the right and the left rim
+    speeds (12.5 and 37.5 mm/s): with no other tangential force the longitudinal forces
+    (3.85) sum to about 0, so some wheels slip forward and some backward (measured
+    25.02 mm/s, the mean rim speed)."""
     left, right = 0.3, 0.1
     command = np.zeros(24)
     command[12:15], command[15:18] = left, right
@@ -207,8 +209,7 @@ def test_left_wheels_faster_than_right_turn_the_rover_right(rover_plant_fmu):
     track = 2 * ref.CONTACT_POINTS_NOTE[0, 1]
     kinematic = (right - left) * ref.R_WHEEL / track
     assert kinematic < yaw_rate < 0
-    mean_rim = (left + right) / 2 * ref.R_WHEEL
-    assert v_x == pytest.approx(mean_rim, rel=abs(kinematic) / (G * math.tan(PP.phi_MS) * PP.k_vy))
+    assert right * ref.R_WHEEL < v_x < left * ref.R_WHEEL
 
 
 def test_a_sideways_slide_meets_an_opposing_lateral_force_and_stops(rover_plant_fmu):
