@@ -39,12 +39,15 @@ def test_demo_steps_run_on_a_shortened_scenario(tmp_path):
 
 @pytest.fixture(scope="module")
 def nominal_runs(tmp_path_factory):
-    """The full nominal scenario (200 s) with ICR and with ATC2, each over ZeroMQ with the
-    controller in its own process; their metrics on the 90-200 s window (Section 5.2.3)."""
+    """The full nominal scenario (200 s) with ICR, with ATC2 and with ATC2 at rho = 0
+    (least-squares allocation), each over ZeroMQ with the controller in its own process;
+    their metrics on the 90-200 s window (Section 5.2.3) and per phase (c: the turn,
+    110-160 s)."""
     out = tmp_path_factory.mktemp("nominal")
     runs = {}
-    for name in ("icr", "atc2"):
-        scenario = load_scenario(NOMINAL, [f'controller.name="{name}"', "controller.params={}"])
+    for name, params in (("icr", "{}"), ("atc2", "{}"), ("atc2-rho0", "{optimize=false}")):
+        scenario = load_scenario(NOMINAL, [f'controller.name="{name.split("-")[0]}"',
+                                           f"controller.params={params}"])
         from fmus.build import build_fmu
         outcome = run_scenario(scenario, build_fmu("RoverPlant"), out / name, transport="zmq")
         assert outcome.status == "completed", outcome.reason
@@ -72,6 +75,30 @@ def test_atc2_tracks_better_than_icr_with_little_integrator(nominal_runs):
     assert atc2["integrator_share.x"] < 0.05 and atc2["integrator_share.y"] < 0.05
     end = np.abs(nominal_runs["atc2"]["end"]["delta_end"])
     assert np.all(np.abs(end - 63.0) < 10.0)
+
+
+@pytest.mark.slow
+def test_atc2_spreads_the_traction_usage_less_than_least_squares_in_the_turn(nominal_runs):
+    """The dissertation's claim for the traction optimization (Figure 5.6, nominal scenario,
+    the turn 110-160 s): the spread max_i zeta_i - min_i zeta_i of the traction usage (5.6),
+    from the plant's contact forces, is smaller with ATC2's optimized null-space forces
+    (4.47) than with the least-squares allocation (rho = 0), in its mean and its maximum
+    over the turn (the optimizer minimizes the largest usage, so the maximum spread must
+    not grow)."""
+    atc2, rho0 = (nominal_runs[c]["segments"]["c"] for c in ("atc2", "atc2-rho0"))
+    assert atc2["zeta.spread_mean"] < rho0["zeta.spread_mean"]
+    assert atc2["zeta.spread_max"] < rho0["zeta.spread_max"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "Figure 5.6: ATC2 keeps the traction spread within 6 % in the turn; measured 10.6 % mean "
+    "and 11.4 % max over 110-160 s (the allocated forces' own spread, diag atc2.zeta, is the "
+    "same: 10.5 / 11.4 %), so it is the allocation on the reconstructed geometry, not the "
+    "plant; unresolved"))
+def test_atc2_traction_spread_in_the_turn_is_within_6_percent(nominal_runs):
+    """Figure 5.6 (dissertation): ATC2's traction spread stays within 6 % during the turn."""
+    assert nominal_runs["atc2"]["segments"]["c"]["zeta.spread_max"] <= 0.06
 
 
 def test_same_seed_same_results_other_seed_other_terrain(tmp_path):

@@ -110,7 +110,8 @@ def clean_rig_run(tmp_path_factory, single_wheel_rig_fmu):
     return table(outcome)
 
 
-@pytest.mark.parametrize("kind", ["zmq", "udp", "shm"])
+@pytest.mark.parametrize("kind", ["zmq", pytest.param("udp", marks=pytest.mark.slow),
+                                  pytest.param("shm", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("mode, reason", [
     ("die", "tick 700: no command frame within 2 s: controller at"),
     ("hang", "tick 700: no command frame within 2 s: controller at"),
@@ -154,6 +155,7 @@ def cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
                           text=True, cwd=REPO, **kwargs)
 
 
+@pytest.mark.slow
 def test_cli_run_completes_over_zmq(tmp_path):
     result = cli("run", str(RIG), "--stop-time", "0.5", "--out", str(tmp_path / "r"))
     assert result.returncode == 0, result.stderr
@@ -161,6 +163,7 @@ def test_cli_run_completes_over_zmq(tmp_path):
     assert pq.read_table(tmp_path / "r" / "results.parquet").num_rows == 500
 
 
+@pytest.mark.slow
 def test_cli_user_errors_exit_2_in_one_line(tmp_path):
     result = cli("run", str(RIG), "--set", "duration=-1", "--out", str(tmp_path / "r"))
     assert result.returncode == 2 and "Traceback" not in result.stderr
@@ -184,6 +187,7 @@ def test_endpoint_in_use_is_a_user_error():
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 def test_ctrl_c_flushes_and_exits_130(tmp_path):
     out = tmp_path / "r"
     process = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(RIG),
@@ -285,6 +289,7 @@ def test_icr_on_the_rover_plant_is_bit_identical_over_every_transport(tmp_path, 
         assert values.tobytes() == rows[name].tobytes(), name
 
 
+@pytest.mark.slow
 def test_icr_over_udp_with_5_percent_loss_is_bit_identical(tmp_path, rover_plant_fmu, icr_reference):
     """A relay drops 5 % of datagrams each way between the orchestrator and an ICR controller
     process: resends cost time, never a sensor value, a step or a tick."""

@@ -151,6 +151,7 @@ def rig_slip(rig_fmu, m_load: float, n_ticks: int) -> np.ndarray:
     return slip
 
 
+@pytest.mark.slow
 def test_straight_drive_on_terra_reaches_a_steady_slip_and_moves_forward(terra_drive):
     """The rover drives straight (lateral and yaw drift below 1e-6), covers at least 0.7 m
     in 30 s (0.03 m/s rim speed at about 13 % slip: 0.78 m) and its slip settles: the
@@ -165,6 +166,7 @@ def test_straight_drive_on_terra_reaches_a_steady_slip_and_moves_forward(terra_d
     assert np.all((slip[30_000] > 5) & (slip[30_000] < 30))
 
 
+@pytest.mark.slow
 def test_straight_drive_slip_equals_the_single_wheel_rig_at_each_wheels_load(terra_drive, single_wheel_rig_fmu):
     """Each wheel's slip at 10 s and 30 s against SingleWheelRig (TerRA, the same soil set)
     carrying that wheel's static load (F_N at rest / g), the same wheel rate, no

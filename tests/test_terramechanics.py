@@ -142,6 +142,7 @@ def test_plastic_sinkage_stays_while_the_wheel_stands(single_wheel_rig_fmu):
     assert np.ptp(run["sinkage"][10_000:]) < 1e-9
 
 
+@pytest.mark.slow
 def test_slip_sinkage_grows_with_slip(single_wheel_rig_fmu):
     """Slip-sinkage: on level ground a larger pull (5, 20, 40 N) needs more slip, and more
     slip digs deeper.
@@ -299,6 +300,7 @@ def test_bekker_wong_sinkage_versus_load_matches_quad(single_wheel_rig_fmu, m_lo
     assert abs(run["x"][-1]) < 1e-12
 
 
+@pytest.mark.slow
 def test_bekker_wong_rig_run_matches_the_scipy_reference(single_wheel_rig_fmu):
     """The Bekker-Wong rig (drop, 0.5 rad/s from 2 s, 10 N) for 5 s against DOP853 with numpy's
     Gauss-Legendre nodes. Criterion: every state within 1e-4 (SI); measured 1.2e-5 (vz)."""

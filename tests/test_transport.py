@@ -229,6 +229,7 @@ def test_listen_side_reads_the_handshake_sent_before_it_started(kind):
 
 # ----------------------------------------------------------------- UDP reliability
 
+@pytest.mark.slow
 @pytest.mark.parametrize("poll", ["", "?poll=busy"])
 def test_udp_exchanges_survive_5_percent_loss_each_way(poll):
     server_endpoint = free_endpoint("udp") + poll
