@@ -15,10 +15,14 @@ from cosim.analysis.metrics import compute_metrics
 from cosim.core.orchestrator import run_scenario
 from cosim.core.scenario import load_scenario
 
+# every test here runs the RoverPlant FMU
+pytestmark = pytest.mark.fmu
+
 REPO = Path(__file__).parents[1]
 NOMINAL = REPO / "scenarios" / "nominal.toml"
 
 
+@pytest.mark.slow
 def test_demo_steps_run_on_a_shortened_scenario(tmp_path):
     """``make demo``'s job (three runs and the report) on 1 s of the nominal scenario."""
     out = tmp_path / "demo"
@@ -35,12 +39,15 @@ def test_demo_steps_run_on_a_shortened_scenario(tmp_path):
 
 @pytest.fixture(scope="module")
 def nominal_runs(tmp_path_factory):
-    """The full nominal scenario (200 s) with ICR and with ATC2, each over ZeroMQ with the
-    controller in its own process; their metrics on the 90-200 s window (Section 5.2.3)."""
+    """The full nominal scenario (200 s) with ICR, with ATC2 and with ATC2 at rho = 0
+    (least-squares allocation), each over ZeroMQ with the controller in its own process;
+    their metrics on the 90-200 s window (Section 5.2.3) and per phase (c: the turn,
+    110-160 s)."""
     out = tmp_path_factory.mktemp("nominal")
     runs = {}
-    for name in ("icr", "atc2"):
-        scenario = load_scenario(NOMINAL, [f'controller.name="{name}"', "controller.params={}"])
+    for name, params in (("icr", "{}"), ("atc2", "{}"), ("atc2-rho0", "{optimize=false}")):
+        scenario = load_scenario(NOMINAL, [f'controller.name="{name.split("-")[0]}"',
+                                           f"controller.params={params}"])
         from fmus.build import build_fmu
         outcome = run_scenario(scenario, build_fmu("RoverPlant"), out / name, transport="zmq")
         assert outcome.status == "completed", outcome.reason
@@ -48,6 +55,7 @@ def nominal_runs(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_icr_tracks_the_nominal_scenario_leaning_on_its_integrator(nominal_runs):
     """ICR over ZeroMQ: v_x error on the slope below 1 mm/s RMS (measured 0.32 mm/s);
     the integrator carries a large share of the command in x (Figure 5.4b: measured 46 %)."""
@@ -56,6 +64,7 @@ def test_icr_tracks_the_nominal_scenario_leaning_on_its_integrator(nominal_runs)
     assert window["integrator_share.x"] > 0.3
 
 
+@pytest.mark.slow
 def test_atc2_tracks_better_than_icr_with_little_integrator(nominal_runs):
     """ATC2 over ZeroMQ: v_x and v_y errors on the slope below ICR's (measured 0.004 vs
     0.32 mm/s and 0.015 vs 0.30 mm/s RMS), integrator share in x and y below 5 %
@@ -66,6 +75,30 @@ def test_atc2_tracks_better_than_icr_with_little_integrator(nominal_runs):
     assert atc2["integrator_share.x"] < 0.05 and atc2["integrator_share.y"] < 0.05
     end = np.abs(nominal_runs["atc2"]["end"]["delta_end"])
     assert np.all(np.abs(end - 63.0) < 10.0)
+
+
+@pytest.mark.slow
+def test_atc2_spreads_the_traction_usage_less_than_least_squares_in_the_turn(nominal_runs):
+    """The dissertation's claim for the traction optimization (Figure 5.6, nominal scenario,
+    the turn 110-160 s): the spread max_i zeta_i - min_i zeta_i of the traction usage (5.6),
+    from the plant's contact forces, is smaller with ATC2's optimized null-space forces
+    (4.47) than with the least-squares allocation (rho = 0), in its mean and its maximum
+    over the turn (the optimizer minimizes the largest usage, so the maximum spread must
+    not grow)."""
+    atc2, rho0 = (nominal_runs[c]["segments"]["c"] for c in ("atc2", "atc2-rho0"))
+    assert atc2["zeta.spread_mean"] < rho0["zeta.spread_mean"]
+    assert atc2["zeta.spread_max"] < rho0["zeta.spread_max"]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "Figure 5.6: ATC2 keeps the traction spread within 6 % in the turn; measured 10.6 % mean "
+    "and 11.4 % max over 110-160 s (the allocated forces' own spread, diag atc2.zeta, is the "
+    "same: 10.5 / 11.4 %), so it is the allocation on the reconstructed geometry, not the "
+    "plant; unresolved"))
+def test_atc2_traction_spread_in_the_turn_is_within_6_percent(nominal_runs):
+    """Figure 5.6 (dissertation): ATC2's traction spread stays within 6 % during the turn."""
+    assert nominal_runs["atc2"]["segments"]["c"]["zeta.spread_max"] <= 0.06
 
 
 def test_same_seed_same_results_other_seed_other_terrain(tmp_path):
@@ -101,6 +134,7 @@ def terra_runs(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
     """Issue 6: both runs complete all 200 000 ticks. ICR, a kinematic controller, tracks on
     the soil it was not designed for as on the synthesis model (v_x error on the slope below
@@ -118,6 +152,7 @@ def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
     assert atc2["v_x.err_rms"] < 2e-3
 
 
+@pytest.mark.slow
 def test_drive_force_observer_keeps_atc2_stable_on_terra(terra_runs):
     """ATC2 with ``drive_force_observer`` on the same TerRA run: the wheel level regulates the
     real longitudinal forces (the bias reaches 36 N on a rear wheel), the lateral oscillation

@@ -17,15 +17,14 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from cosim import handshake
+from cosim.core import handshake
 from cosim.core.controller_session import ControllerSession
 from cosim.core.transport import free_endpoint
+from support.failing_controllers import FAILING_TICK, RESET_MESSAGE, STEP_MESSAGE
 
 REPO = Path(__file__).parents[1]
 CLI = Path(sys.executable).with_name("rover-cosim")
-FAILING = Path(__file__).parent / "failing_controllers.py"
-sys.path.insert(0, str(FAILING.parent))
-from failing_controllers import FAILING_TICK, RESET_MESSAGE, STEP_MESSAGE  # noqa: E402
+FAILING = Path(__file__).parent / "support" / "failing_controllers.py"
 
 ATC2_PARAMETERS = {   # name -> default as the scenario file writes it (Table 5.2, Chapter 4)
     "optimize": "true", "update_every": "100", "rho_tau": "0.1", "solver": '"closed-form"',

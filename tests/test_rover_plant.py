@@ -24,8 +24,8 @@ from controller import rover_signals
 from cosim.core.plant import FmuPlant, PlantError
 from cosim.rover.equilibrium_start import equilibrium_parameters
 
-import rover_plant_reference as ref
-from rover_plant_runs import STEP, ports, run
+from support import rover_plant_reference as ref
+from support.rover_plant_runs import STEP, ports, run
 
 MP = ref.lumped_mass_properties()
 M_TOTAL = MP.m_body + float(np.sum(MP.m_bogie))
@@ -114,8 +114,13 @@ def test_contact_points_follow_the_dh_chains_of_table_3_1(rover_plant_fmu):
 
 def test_mass_properties_give_the_composite_of_table_5_1(rover_plant_fmu):
     """The FMU's lumped bodies equal those computed from the part list (1e-12), and the
-    composite is 100 kg with CoG at the rover origin and inertia diag(37.5, 37.5, 37.5)
-    kg m^2 at q_b = 0 (1e-9); the brief allows 5 %."""
+    total is Table 5.1's 100 kg. At q_b = 0 the composite CoG at the rover origin and the
+    inertia diag(37.5, 37.5, 37.5) kg m^2 hold by construction of the part list (the main
+    body takes the rest), so they only guard the reference; the composite away from
+    q_b = 0 is checked against the FMU's dynamics in
+    test_rover_plant_invariants.py::test_momentum_is_conserved_in_the_air_without_gravity
+    (the CoG of the reference's composite at the FMU's bogie angles up to 1.3 rad moves on
+    a straight line, 1e-9 m)."""
     names = (["m_body"] + ports("com_body", 3) + [f"I_body[{a},{b}]" for a in (1, 2, 3) for b in (1, 2, 3)]
              + ports("m_bogie", 3) + [f"com_bogie[{j},{k}]" for j in (1, 2, 3) for k in (1, 2, 3)]
              + [f"I_bogie[{j},{a},{b}]" for j in (1, 2, 3) for a in (1, 2, 3) for b in (1, 2, 3)])
@@ -135,15 +140,21 @@ def test_accelerations_match_a_lagrange_reference(rover_plant_fmu, seed, terrain
     """der(v_r), der(w_r), der(qd_b) at a random moving state in contact equal the
     accelerations of Lagrange's equations in (r_0, rpy, q_b) with complex-step
     Jacobians of the DH kinematics (rover_plant_reference), to 1e-8 of their size.
-    This checks M(q), h(q, u), the Jacobians and the contact forces together."""
+    This checks M(q), h(q, u), the Jacobians and the contact forces together. The
+    drive and steering axes (torque commands 0): der(omega) = -r F_x/I_y (3.27) with the
+    reference's F_x, der(delta_dot) = -T_res,max tanh(k_delta delta_dot)/I_z (3.28), to
+    1e-10 relative (the force agreement). The contact law itself is covered by the
+    invariants of test_rover_plant_invariants.py (passivity, momentum, signs)."""
     rng = np.random.default_rng(seed)
     s = ref.State(r_0=np.array([0.3, -0.2, 0.592]), rpy=rng.normal(0, 0.05, 3), v_r=rng.normal(0, 0.1, 3),
                   w_r=rng.normal(0, 0.1, 3), q_b=rng.normal(0, 0.05, 3), qd_b=rng.normal(0, 0.2, 3),
                   delta=rng.normal(0, 0.5, 6), delta_dot=rng.normal(0, 0.1, 6), omega=rng.normal(0, 0.3, 6))
     parameters = s.start_parameters() | terrain
     names = [f"der({n}[{k}])" for n in ("v_r", "w_r", "qd_b") for k in (1, 2, 3)]
+    axes = [f"der({n}[{i}])" for n in ("omega", "delta_dot") for i in range(1, 7)]
     with FmuPlant(rover_plant_fmu, STEP, parameters) as plant:
         fmu_acc = plant.get(names)
+        fmu_axes = plant.get(axes)
         fmu_force = plant.get(ports("F_c_N") + ports("F_c_x") + ports("F_c_y"))
     pp = ref.PlantParameters.from_fmu(parameters)
     contact = ref.contact(pp, s)
@@ -152,6 +163,9 @@ def test_accelerations_match_a_lagrange_reference(rover_plant_fmu, seed, terrain
     acc = ref.accelerations(MP, pp, s)
     expected = np.concatenate([acc["v_r"], acc["w_r"], acc["qd_b"]])
     assert np.max(np.abs(fmu_acc - expected)) < 1e-8 * np.max(np.abs(expected))
+    drive = -ref.R_WHEEL * contact.F_x / pp.I_drive
+    steering = -pp.T_res_max * np.tanh(pp.k_delta * s.delta_dot) / pp.I_steer
+    assert np.allclose(fmu_axes, np.concatenate([drive, steering]), rtol=1e-10, atol=1e-10)
 
 
 # ---------------------------------------------------------------- issue test 1: energy
@@ -172,6 +186,7 @@ def _energies(fmu, parameters: dict, seconds: float, every: int = 10) -> np.ndar
     return np.array([ref.energy(MP, pp, ref.State.from_vector(x)) for x in states])
 
 
+@pytest.mark.slow
 def test_energy_is_conserved_without_damping_friction_and_actuators(rover_plant_fmu):
     """Issue test 1. Contact damping, friction, scrubbing and actuator torques off; the
     rover is dropped on the spring ground and bounces for 5 s. The energy (kinetic
@@ -213,7 +228,8 @@ def test_static_equilibrium_on_flat_ground(rover_plant_fmu):
       reference within 2 %, in its "rigid bogies" form (bogie weights where they
       act, (3.73) with the contact forces at the contact points). The form as
       printed (massless bogies, (3.73) with the forces at the pivots) is the
-      controller's model error: 8.7 % on the rear wheels, held to 10 % here;
+      controller's model error: the plant's deviation from it is the difference of
+      the two forms of the reference (8.7 % on the rear wheels), to the 2 % above;
     * the rover frame origin moves vertically by less than 0.1 mm.
     """
     start = equilibrium(rover_plant_fmu, x=-2.6, y=0.4, yaw=0.6, terrain=1)
@@ -225,7 +241,8 @@ def test_static_equilibrium_on_flat_ground(rover_plant_fmu):
     estimate = ref.quasi_static_normal_forces(MP, ref.PlantParameters(), *pose)
     assert np.max(np.abs(normal[-1] / estimate - 1)) < 0.02
     printed = ref.quasi_static_normal_forces(MP, ref.PlantParameters(), *pose, form="dissertation")
-    assert np.max(np.abs(normal[-1] / printed - 1)) < 0.10
+    assert np.allclose(normal[-1] / printed, estimate / printed, rtol=0.02, atol=0)
+    assert np.max(np.abs(estimate / printed - 1)) > 0.05, "the forms differ (by 8.7 %)"
     assert np.max(np.abs(out[:, 8] - out[0, 8])) < 1e-4
 
 
@@ -260,27 +277,55 @@ def test_start_on_uneven_ground_balances_the_normal_forces(rover_plant_fmu):
     assert np.max(np.abs(residual)) < 1e-6 * M_TOTAL * G
 
 
-# ---------------------------------------------------------------- issue test 3: slope hold
-def test_slope_hold_on_10_degrees(rover_plant_fmu):
+# ---------------------------------------------------------------- issue test 3: slope creep
+def test_slope_creep_follows_the_regularized_friction_laws_3_85_3_86(rover_plant_fmu):
     """Issue test 3. On a uniform 10 deg plane (kink far behind), yawed 0.5 rad off the
     gradient, wheels held by the rate servo at 0 rad/s and steering at 0 rad. The
-    friction of the synthesis model is velocity based, so the rover creeps; once
-    steady (2.5-3 s), the tangential contact forces (summed in inertial axes with the
-    reference's kinematics from the s-frame outputs) balance m*g*sin(10 deg) to 1 %,
-    and the normal forces m*g*cos(10 deg) to 1 %."""
+    friction of the synthesis model is velocity based, so the rover creeps downhill.
+
+    Prediction (written here from (3.85), (3.86)): in a steady slide without rotation
+    every contact point has the same velocity, so sum_i F_N,i tan(phi) tanh(k v) =
+    m g cos(alpha) tan(phi) tanh(k v), and the balance with gravity along the wheel
+    heading t_x and across it t_y (both in the plane) gives
+        v_slip = atanh(tan(alpha) (t_x . u) / tan(phi_SS)) / k_vx,
+        v_y    = atanh(tan(alpha) |t_y . u| / tan(phi_MS)) / k_vy,
+    u the uphill direction; t_x is the rover's x projected onto the plane (in-plane angle
+    0.494 rad from the gradient for 0.5 rad of yaw). That is 30.1 mm/s of slip and 32.3 mm/s
+    across: 4.4 cm/s of creep. Over 2.5-3 s the mean slip velocity of the six wheels and the
+    rover's velocity along t_y equal the prediction to 1e-3 relative: the prediction
+    neglects the wheel-rate servo's residual rate and the tilt of the steering axes by
+    the bogie angles, both of the order of 1e-4 (rad/s * r against 30 mm/s, rad).
+    (Measured 4.4e-5 and 3.8e-6.) The velocity points downhill.
+
+    The mean contact forces (summed in inertial axes with the reference's kinematics from
+    the s-frame outputs) balance m*g*sin(10 deg) tangentially and m*g*cos(10 deg) normally
+    to 1 % (a steady slide is an equilibrium of forces)."""
     alpha = math.radians(10.0)
     terrain = {"terrain": 1, "kink_position": -100.0, "kink_angle": alpha}
     start = equilibrium(rover_plant_fmu, yaw=0.5, **terrain) | {"drive_mode": 1, "steer_mode": 1}
-    record = ports("F_s_x") + ports("F_s_y") + ports("F_s_z") + ports("rpy", 3) + ports("q_b", 3)
+    record = (ports("F_s_x") + ports("F_s_y") + ports("F_s_z") + ports("rpy", 3) + ports("q_b", 3)
+              + ports("slip_velocity") + ports("v_r", 3))
     out = run(rover_plant_fmu, start, 3000, record)
     uphill = np.array([math.cos(alpha), 0, math.sin(alpha)])
     normal = np.array([-math.sin(alpha), 0, math.cos(alpha)])
-    totals = []
+    totals, creep = [], []
     for row in out[2500:]:
         R = ref.rpy_matrix(row[18:21])
         forces = [R @ ref.bogie_rotation(ref.BOGIE_OF_WHEEL[i], row[21 + ref.BOGIE_OF_WHEEL[i]])
                   @ row[[i, 6 + i, 12 + i]] for i in range(6)]
         totals.append(np.sum(forces, axis=0))
+        t_x = R[:, 0] - (R[:, 0] @ normal) * normal
+        t_x /= np.linalg.norm(t_x)
+        t_y = np.cross(normal, t_x)
+        velocity = R @ row[30:33]
+        creep.append([np.mean(row[24:30]), velocity @ t_y, t_x @ uphill, t_y @ uphill, velocity @ uphill])
+    slip, lateral, tx_up, ty_up, v_up = np.mean(creep, axis=0)
+    pp = ref.PlantParameters()
+    predicted_slip = math.atanh(math.tan(alpha) * tx_up / math.tan(pp.phi_SS)) / pp.k_vx
+    predicted_lateral = math.atanh(math.tan(alpha) * abs(ty_up) / math.tan(pp.phi_MS)) / pp.k_vy
+    assert slip == pytest.approx(predicted_slip, rel=1e-3)
+    assert abs(lateral) == pytest.approx(predicted_lateral, rel=1e-3)
+    assert v_up < 0 and np.sign(lateral) == -np.sign(ty_up), "the creep is downhill"
     total = np.mean(totals, axis=0)
     weight = M_TOTAL * G
     tangential = total - (total @ normal) * normal

@@ -16,8 +16,8 @@ from scipy.optimize import brentq
 from cosim.core.plant import FmuPlant
 from cosim.rover.single_wheel_rig import RigRun, plot_rig, rig_parameters, run_rig, slip_ratio
 
-import single_wheel_rig_reference as rig
-import terramechanics_reference as tr
+from support import single_wheel_rig_reference as rig
+from support import terramechanics_reference as tr
 
 STEP = 1e-3                     # s, communication step
 TERRA = rig_parameters(1)       # the Section 3.6.3 rig on TerRA soil (kinks at 0.32 m and 0.86 m)
@@ -25,7 +25,7 @@ BEKKER = rig_parameters(2)
 SOIL = tr.TerraParameters()
 D_STAR = (16.67 * 9.81 / SOIL.k_s) ** (1 / SOIL.k_exp)   # m, minimum sinkage (3.52), 25.4 mm
 SIGNALS = ("x", "vx", "omega", "v_sl", "sinkage", "sinkage_eff", "sinkage_nEff", "beta",
-           "d_peak", "terra_layer", "tangential_speed", "F_N")
+           "d_peak", "terra_layer", "tangential_speed", "F_N", "penetration", "terra_F_tr", "terra_F_res")
 
 
 def rig_inputs(omega_cmd: float = 0.5, F_resist: float = 10.0, t_drive: float = 2.0):
@@ -68,6 +68,7 @@ def figure_39(single_wheel_rig_fmu):
 
 # --------------------------------------------------------------------- TerRA: reference
 
+@pytest.mark.slow
 def test_terra_matches_the_scipy_reference(single_wheel_rig_fmu):
     """FMU (RK4, 0.25 ms sub-steps) against DOP853 (rtol 1e-11) on the 30 s Section 3.6.3 run.
 
@@ -93,6 +94,7 @@ def test_terra_matches_the_scipy_reference(single_wheel_rig_fmu):
             assert after_drop[:, i].max() <= 2e-5, (name, after_drop[:, i].max())
 
 
+@pytest.mark.slow
 def test_terra_rk4_converges_on_the_reference_and_runs_at_1_ms(single_wheel_rig_fmu):
     """Halving the RK4 sub-step twice (0.5 ms -> 0.125 ms) shrinks the error against DOP853 at
     least 4 times (x, vx, d_nEff over 12 s); at the dissertation's 1 ms step the run stays
@@ -111,6 +113,7 @@ def test_terra_rk4_converges_on_the_reference_and_runs_at_1_ms(single_wheel_rig_
     assert np.all(errors[1e-3] <= 1e-3), errors[1e-3]
 
 
+@pytest.mark.slow
 def test_terra_fmu_and_reference_make_the_same_rk4_steps(single_wheel_rig_fmu):
     """The same fixed RK4 (1 ms, one step per tick) in numpy and in the FMU agree to 1e-9:
     the Modelica and the reference equations are the same, to round-off, over 12 s."""
@@ -139,6 +142,7 @@ def test_plastic_sinkage_stays_while_the_wheel_stands(single_wheel_rig_fmu):
     assert np.ptp(run["sinkage"][10_000:]) < 1e-9
 
 
+@pytest.mark.slow
 def test_slip_sinkage_grows_with_slip(single_wheel_rig_fmu):
     """Slip-sinkage: on level ground a larger pull (5, 20, 40 N) needs more slip, and more
     slip digs deeper.
@@ -184,16 +188,31 @@ def test_a_moving_wheel_sheds_excess_sinkage(figure_39):
     assert at(figure_39, 4.0, "sinkage_nEff") <= 0.1 * spun
 
 
-def test_the_drop_holds_the_wheel_before_it_moves(figure_39):
+def test_the_drop_holds_the_wheel_until_its_traction_surplus_reaches_3_64(figure_39):
     """Slip and traction force, resistance: after the drop the wheel spins at high slip before
     the built-up traction overcomes the resistance of its deep rut (Figure 3.9 at 2-3 s).
 
-    Criteria: slip >= 70 % over 2.1-2.4 s, the wheel has moved less than 10 mm by 2.5 s,
-    and by 3 s it rolls at below 20 % slip. Measured: 78.7 %, 5.9 mm, 12.3 %.
-    """
+    Criteria from the model's laws, not from the run: the rut holds the wheel while the
+    traction surplus F_tr - F_resist is below the passive earth pressure (3.64),
+    F_res,max = b_res rho g d^2 K^2 / 2 (c = 0, K = tan(pi/4 + phi/2), d the total sinkage,
+    computed here): up to the first tick t_b where the surplus reaches it the resistance
+    (3.65), (3.66) is below its limit and follows the surplus, so the carriage only creeps;
+    from t_b on the resistance reaches its limit (1e-9), the wheel breaks away and its speed
+    at least doubles within 0.2 s. By 3 s it rolls at below 20 % slip: the steady analysis of the
+    rig's soil gives 16 % on level ground (SingleWheelRig.mo, Section 3.6.3 parameters).
+    Measured: t_b = 2.50 s, creep 9-14 mm/s before, 57 mm/s at 2.7 s, 12.3 % at 3 s."""
     t = figure_39["time"]
-    assert slip(figure_39)[(t >= 2.1) & (t <= 2.4)].min() >= 70
-    assert at(figure_39, 2.5, "x") - at(figure_39, 2.0, "x") < 0.01
+    K = np.tan(np.pi / 4 + np.radians(28.0) / 2)
+    passive = 0.5 * 1500.0 * 9.81 * figure_39["penetration"] ** 2 * K ** 2
+    surplus = figure_39["terra_F_tr"] - 10.0
+    driving = t >= 2.0
+    t_b = t[driving][np.argmax(surplus[driving] >= passive[driving])]
+    assert 2.0 < t_b < 3.0
+    held = driving & (t < t_b)
+    assert np.all(np.abs(figure_39["terra_F_res"][held]) < passive[held])
+    after = (t >= t_b) & (t < t_b + 0.2)
+    assert np.max(figure_39["terra_F_res"][after] / passive[after]) > 1 - 1e-9, "saturated"
+    assert at(figure_39, t_b + 0.2, "tangential_speed") > 2 * at(figure_39, t_b, "tangential_speed")
     assert slip(figure_39)[3000] < 20
 
 
@@ -281,6 +300,7 @@ def test_bekker_wong_sinkage_versus_load_matches_quad(single_wheel_rig_fmu, m_lo
     assert abs(run["x"][-1]) < 1e-12
 
 
+@pytest.mark.slow
 def test_bekker_wong_rig_run_matches_the_scipy_reference(single_wheel_rig_fmu):
     """The Bekker-Wong rig (drop, 0.5 rad/s from 2 s, 10 N) for 5 s against DOP853 with numpy's
     Gauss-Legendre nodes. Criterion: every state within 1e-4 (SI); measured 1.2e-5 (vz)."""
@@ -310,3 +330,40 @@ def test_rig_run_and_figure_with_terra(single_wheel_rig_fmu, tmp_path):
     assert synthesis.attrs["contact_model"] == 0
     assert np.all(synthesis["sinkage_nEff"] == 0)
     assert np.array_equal(synthesis["sinkage_eff"], synthesis["sinkage"])
+
+
+# --------------------------------------------------------------------- TerRA: analytic limits
+def test_terra_stall_on_20_deg_meets_full_shear_traction_and_the_passive_resistance_3_64(single_wheel_rig_fmu):
+    """A wheel on a uniform 20 deg slope (the rig run's soil, 10 N resisting force), its servo at
+    0.5 rad/s from 2 s, stalls in its rut and spins in place; over 7-8 s (v_t ~ 0, slip 100 %):
+
+    * traction at full shear: (3.63) tends to F_N tan(phi) (c = 0) as the shear length j_m
+      grows and the shear point x_m falls to 0: 1 - share = exp(-u) + (x_m/x_e)(g(u) - exp(-u))
+      with u = |j_m|/k_j and g(u) = (1 - exp(-u))/u <= 1, so |F_tr/(F_N tan(phi)) - 1| <=
+      exp(-|j_m|/k_j) + x_m/x_e from the FMU's states (1.6e-3 falling to 6e-4 here), plus the traction
+      tanh(v_sl/k_v) of (3.66), 1 - tanh(12.5) = 3e-11;
+    * the passive earth pressure (3.64) with c = 0: F_res,max = b_res rho g d^2 K^2 / 2,
+      K = tan(pi/4 + phi/2), d the total sinkage (1e-12 relative);
+    * the wheel stalls because its rut holds it: the resistance that keeps the carriage in
+      place, the traction surplus over the load, F_tr - (F_N sin(beta) + F_resist)/cos(beta)
+      (static balance along the slope to m |v_x'|/cos(beta), the carriage sinking at 0.1 mm/s^2;
+      twice that for the finite-difference v_x'), is below F_res,max (3.64)."""
+    values = {**TERRA, "alpha_0": np.deg2rad(20.0), "x_kink1": 1e3, "x_kink2": 2e3}
+    names = ("vx", "v_sl", "F_N", "F_x", "beta", "penetration", "terra_F_tr", "terra_F_res",
+             "terra_F_res_max", "j_m", "x_m", "terra_length", "tangential_speed")
+    run = run_fmu(single_wheel_rig_fmu, values, 8.0, inputs=rig_inputs(0.5, 10.0, 2.0), names=names)
+    window = run["time"] >= 7.0
+    w = {n: run[n][window] for n in names}
+    assert np.max(np.abs(w["tangential_speed"])) < 1e-4 and np.min(w["v_sl"]) > 0.06, "stalled, spinning"
+    tan_phi = np.tan(np.radians(28.0))                      # phi = 28 deg, c = 0 (loose dry sand)
+    full_shear = w["F_N"] * tan_phi
+    bound = np.exp(-np.abs(w["j_m"]) / 0.04) + w["x_m"] / w["terra_length"] + 1e-10
+    assert np.all(np.abs(w["terra_F_tr"] / full_shear - 1) <= bound)
+    assert np.max(bound) < 2e-3, "the limit is reached (within 0.2 %)"
+    K = np.tan(np.pi / 4 + np.radians(28.0) / 2)
+    passive = 1.0 * 0.5 * 1500.0 * 9.81 * w["penetration"] ** 2 * K ** 2
+    assert np.allclose(w["terra_F_res_max"], passive, rtol=1e-12, atol=0)
+    holding = w["terra_F_tr"] - (w["F_N"] * np.sin(w["beta"]) + 10.0) / np.cos(w["beta"])
+    accel = np.abs(np.gradient(run["vx"], STEP)[window])
+    assert np.all(np.abs(w["terra_F_res"] - holding) <= 2 * 16.67 * accel / np.cos(w["beta"]) + 1e-9)
+    assert np.all((0 < holding) & (holding < w["terra_F_res_max"]))

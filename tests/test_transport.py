@@ -32,7 +32,7 @@ if __name__ == "__main__":
 from cosim.core.transport import (Channel, EndpointInUse, TransportError, TransportTimeout,  # noqa: E402
                              connect, free_endpoint, listen, parse_endpoint)
 from cosim.core.transport import udp_channel  # noqa: E402
-from lossy_udp_proxy import LossyProxy  # noqa: E402
+from support.lossy_udp_proxy import LossyProxy  # noqa: E402
 
 QUIT = b"quit"
 TIMEOUT = 30.0            # per reply in the correctness tests: no test waits this long unless broken
@@ -229,6 +229,7 @@ def test_listen_side_reads_the_handshake_sent_before_it_started(kind):
 
 # ----------------------------------------------------------------- UDP reliability
 
+@pytest.mark.slow
 @pytest.mark.parametrize("poll", ["", "?poll=busy"])
 def test_udp_exchanges_survive_5_percent_loss_each_way(poll):
     server_endpoint = free_endpoint("udp") + poll
