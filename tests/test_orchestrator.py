@@ -293,7 +293,7 @@ def test_icr_on_the_rover_plant_is_bit_identical_over_every_transport(tmp_path, 
 def test_icr_over_udp_with_5_percent_loss_is_bit_identical(tmp_path, rover_plant_fmu, icr_reference):
     """A relay drops 5 % of datagrams each way between the orchestrator and an ICR controller
     process: resends cost time, never a sensor value, a step or a tick."""
-    from cosim.transport import parse_endpoint
+    from cosim.core.transport import parse_endpoint
     from support.lossy_udp_proxy import LossyProxy
     server = free_endpoint("udp")
     controller = subprocess.Popen([sys.executable, "-m", "cosim.cli", "controller", "serve",

@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 from scipy.integrate import cumulative_simpson
 
-from cosim.plant import FmuPlant
-from cosim.rover_start import equilibrium_parameters
+from cosim.core.plant import FmuPlant
+from cosim.rover.equilibrium_start import equilibrium_parameters
 
 from support import rover_plant_reference as ref
 from support.rover_plant_runs import STEP, ports, run
