@@ -1,14 +1,16 @@
 """Build FMI 2.0 Co-Simulation FMUs from the Modelica sources in ``fmus/modelica``.
 
-Pipeline (each step in its own module)::
+Pipeline (each step in its own module; ``rumoca_0_9_13`` holds everything
+specific to the compiler version)::
 
     sources.CompilationUnit      *.mo files -> one source text, with a way back to file:line
-    compile.compile_model        rumoca 0.9.13 -> C file + modelDescription.xml + flat DAE
-    binding_unfold               keep parameter-dependent bindings as expressions (recompile)
-    dependents                   cosim_update_dependents() from rumoca's initialize_defaults()
-    model_description.repair     a modelDescription.xml that passes fmpy's validator
-    evaluation_order             passes of compute_algebraics that make every value fresh
-    runtime/cosim_runtime.c      RK4 fmi2DoStep with sub-step parameter and events
+    rumoca_0_9_13.compile        rumoca 0.9.13 -> C file + modelDescription.xml + flat DAE
+    rumoca_0_9_13.binding_unfold keep parameter-dependent bindings as expressions (recompile)
+    rumoca_0_9_13.dependents     cosim_update_dependents() from rumoca's initialize_defaults()
+    rumoca_0_9_13.model_description  a modelDescription.xml that passes fmpy's validator
+    rumoca_0_9_13.evaluation_order   passes of compute_algebraics that make every value fresh
+    rumoca_0_9_13.c_patches      checked text patches of rumoca's C, renamed entry points
+    runtime/cosim_runtime.c      RK4 fmi2DoStep with sub-step parameter, events, range checks
     gcc                          one shared object, zipped with sources into <Model>.fmu
 
 An FMU is rebuilt only when its key changes: a SHA-256 over the Modelica
@@ -27,12 +29,14 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from . import model_description, toolchain
-from .binding_unfold import folded_bindings, unfold
+from . import toolchain
 from .build_error import BuildError
-from .compile import GeneratedModel, compile_model
-from .dependents import derive_dependents
-from .evaluation_order import algebraic_passes
+from .rumoca_0_9_13 import model_description
+from .rumoca_0_9_13.binding_unfold import folded_bindings, unfold
+from .rumoca_0_9_13.c_patches import RENAMED_ENTRY_POINTS, patch_c_source
+from .rumoca_0_9_13.compile import GeneratedModel, compile_model
+from .rumoca_0_9_13.dependents import derive_dependents
+from .rumoca_0_9_13.evaluation_order import algebraic_passes
 from .sources import CompilationUnit
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -41,14 +45,6 @@ BUILD_DIR = PACKAGE_DIR / "build"
 RUNTIME_C = PACKAGE_DIR / "runtime" / "cosim_runtime.c"
 MODELS = ("SingleWheelRig", "RoverPlant")
 """The plant models of this project, built by ``rover-cosim build-fmu`` without arguments."""
-
-# rumoca entry points that the runtime replaces or calls under a new name.
-_RENAMED_ENTRY_POINTS = (
-    "fmi2Instantiate", "fmi2FreeInstance", "fmi2Reset", "fmi2GetReal", "fmi2SetReal",
-    "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2DoStep",
-    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
-    "fmi2CompletedIntegratorStep",
-)
 
 
 def build_fmu(model: str, source_dir: Path = MODELICA_DIR, out_dir: Path = BUILD_DIR,
@@ -81,10 +77,16 @@ def build_key(unit: CompilationUnit, model: str, rumoca_version: str, gcc_versio
     for part in (unit.digest(), model, rumoca_version, gcc_version, platform.machine()):
         h.update(part.encode())
         h.update(b"\0")
-    for path in sorted(PACKAGE_DIR.glob("*.py")) + [RUNTIME_C]:
-        h.update(path.name.encode())
+    for path in build_code():
+        h.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()
+
+
+def build_code() -> list[Path]:
+    """The files of the build itself (this package's Python, the compiler workarounds in
+    ``rumoca_0_9_13``, the runtime C), hashed into the build key."""
+    return sorted(p for p in PACKAGE_DIR.rglob("*.py") if BUILD_DIR not in p.parents) + [RUNTIME_C]
 
 
 def fmu_guid(fmu_path: Path) -> str | None:
@@ -139,7 +141,7 @@ def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str, where: 
     sources = staging / "sources"
     sources.mkdir()
     (staging / "modelDescription.xml").write_text(description)
-    (sources / f"{identifier}_rumoca.c").write_text(_stage_evaluations_skip_outputs(generated.c_source))
+    (sources / f"{identifier}_rumoca.c").write_text(patch_c_source(generated.c_source, where))
     shutil.copy(RUNTIME_C, sources / RUNTIME_C.name)
     (sources / f"{identifier}_fmu.c").write_text(
         _fmu_c_source(identifier, key, substep_vr, dependents.c_function,
@@ -150,25 +152,10 @@ def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str, where: 
     _gcc(gcc, sources / f"{identifier}_fmu.c", binaries / f"{identifier}.so", where)
 
 
-_OUTPUT_PASS = ("    /* Re-compute algebraics after derivatives (resolves derivative aliases) */\n"
-                "    compute_algebraics(m);\n\n"
-                "    /* Outputs may depend on algebraics, including array-valued function projections. */\n"
-                "    compute_outputs(m);\n")
-
-
-def _stage_evaluations_skip_outputs(c_source: str) -> str:
-    """rumoca's compute_derivatives ends with an algebraic pass and the outputs; the RK4
-    stages k2..k4 need neither (the runtime sets ``cosim_stage_only`` for them), which
-    saves about a third of an evaluation. Left as it is if rumoca's text differs."""
-    if c_source.count(_OUTPUT_PASS) != 1:
-        return c_source
-    return c_source.replace(_OUTPUT_PASS, "    if (!cosim_stage_only) {\n" + _OUTPUT_PASS + "    }\n")
-
-
 def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str,
                   passes: int) -> str:
-    renames = "".join(f"#define {n} rumoca_{n}\n" for n in _RENAMED_ENTRY_POINTS)
-    undefs = "".join(f"#undef {n}\n" for n in _RENAMED_ENTRY_POINTS)
+    renames = "".join(f"#define {n} rumoca_{n}\n" for n in RENAMED_ENTRY_POINTS)
+    undefs = "".join(f"#undef {n}\n" for n in RENAMED_ENTRY_POINTS)
     return (f"/* {identifier}: rumoca's C code with the rover-cosim Co-Simulation runtime.\n"
             f" * Generated by fmus/build.py; do not edit. */\n"
             f'#define COSIM_GUID "{key}"\n#define COSIM_VR_SUBSTEP {substep_vr}\n'
@@ -179,14 +166,19 @@ def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str,
 
 
 def _gcc(gcc: str, source: Path, target: Path, where: str) -> None:
-    command = [gcc, "-shared", "-fPIC", "-O2", "-std=gnu11", "-w", "-o", str(target),
-               str(source), "-lm"]
+    # Every warning fails the build, except three that rumoca 0.9.13's C code raises by
+    # design: a local copy of every variable in each function, used or not
+    # (unused-variable, unused-but-set-variable in the derived cosim_update_dependents),
+    # and its whole support library in every model (unused-function).
+    command = [gcc, "-shared", "-fPIC", "-O2", "-std=gnu11", "-Wall", "-Werror",
+               "-Wno-unused-variable", "-Wno-unused-but-set-variable", "-Wno-unused-function",
+               "-o", str(target), str(source), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         detail = "\n".join(result.stderr.strip().splitlines()[:20])
-        raise BuildError(f"{where}: rumoca's C code for this model does not compile (often an "
-                         f"identifier that clashes with C, such as 'c', or a function that "
-                         f"returns an array); gcc on {source.name} said:\n{detail}")
+        raise BuildError(f"{where}: rumoca's C code for this model does not compile or raises a "
+                         f"warning (often an identifier that clashes with C, such as 'c', or a "
+                         f"function that returns an array); gcc on {source.name} said:\n{detail}")
 
 
 def _write_build_info(staging: Path, model: str, key: str) -> None:

@@ -1,7 +1,7 @@
 """The pinned toolchain: rumoca (Modelica to C) and gcc (C to shared object).
 
 Only rumoca 0.9.x wheels emit FMI, and the post-processing of this package is
-written against 0.9.13's output, so any other version is refused.
+written against 0.9.13's output (``fmus/rumoca_0_9_13``), so any other version is refused.
 """
 
 from __future__ import annotations
@@ -11,8 +11,7 @@ import subprocess
 from importlib import metadata
 
 from .build_error import BuildError
-
-RUMOCA_VERSION = "0.9.13"
+from .rumoca_0_9_13 import VERSION as RUMOCA_VERSION
 
 
 def rumoca_version() -> str:

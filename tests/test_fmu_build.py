@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from fmus import model_description, toolchain
+from fmus import toolchain
+from fmus.rumoca_0_9_13 import c_patches, model_description
 from fmus.build import build_fmu, fmu_guid
 from fmus.build_error import BuildError
 
@@ -194,3 +195,54 @@ def test_stale_evaluation_order_is_counted_and_repaired(tmp_path):
     zeta_w, w_d = 0.2, np.sqrt(4 - 0.04)
     exact = np.exp(-zeta_w * t) * (np.cos(w_d * t) + zeta_w / w_d * np.sin(w_d * t))
     assert np.max(np.abs(np.array(x) - exact)) < 1e-9
+
+
+# --- C text patches of rumoca's output: each one checks that it applied -----------------
+
+def test_every_c_patch_applies_to_rumoca_output_and_changes_it(tmp_path):
+    """On the C code rumoca writes for a model, each patch's pattern occurs as often as
+    the patch expects, and applying it changes the text."""
+    from fmus.rumoca_0_9_13.compile import compile_model
+    from fmus.sources import CompilationUnit
+    unit = CompilationUnit.from_directory(write_sources(tmp_path, {"Decay.mo": DECAY}))
+    c_source = compile_model(unit, "Decay").c_source
+    for patch in c_patches.PATCHES:
+        assert c_source.count(patch.pattern) == patch.count, patch.name
+        assert patch.apply(c_source, "Decay.mo") != c_source
+
+
+@pytest.mark.parametrize("patch", c_patches.PATCHES, ids=lambda p: p.name)
+def test_a_c_patch_whose_pattern_does_not_match_raises(tmp_path, patch):
+    """A C text in which the pattern was changed (as another rumoca version might write
+    it), or occurs twice: BuildError naming the patch and its pattern, not a silent no-op."""
+    from fmus.rumoca_0_9_13.compile import compile_model
+    from fmus.sources import CompilationUnit
+    unit = CompilationUnit.from_directory(write_sources(tmp_path, {"Decay.mo": DECAY}))
+    c_source = compile_model(unit, "Decay").c_source
+    doctored = c_source.replace(patch.pattern, patch.pattern.replace("m)", "m) ", 1))
+    assert doctored != c_source
+    for text in (doctored, c_source + patch.pattern):
+        with pytest.raises(BuildError) as err:
+            patch.apply(text, "Decay.mo")
+        message = str(err.value)
+        assert message.startswith("Decay.mo: ") and f"C patch '{patch.name}'" in message
+        assert repr(patch.pattern) in message
+    with pytest.raises(BuildError, match=f"C patch '{patch.name}'"):
+        c_patches.patch_c_source(doctored, "Decay.mo")
+
+
+def test_the_build_key_covers_the_compiler_workarounds():
+    """The key hashes every module of fmus/rumoca_0_9_13 (a changed workaround rebuilds)."""
+    from fmus import build
+    moved = set(Path(c_patches.__file__).parent.glob("*.py"))
+    assert len(moved) >= 7 and moved <= set(build.build_code())
+
+
+def test_the_gcc_call_does_not_hide_warnings(tmp_path, monkeypatch):
+    """A warning in the C code fails the build with gcc's message (no -w)."""
+    from fmus import build
+    monkeypatch.setattr(build, "patch_c_source",
+                        lambda c, where: c + "\nstatic int cosim_warn(int *p) { return p; }\n")
+    with pytest.raises(BuildError, match=r"(?s)Decay\.mo:1: .*\[-Werror=int-conversion\]"):
+        build_fmu("Decay", source_dir=write_sources(tmp_path, {"Decay.mo": DECAY}),
+                  out_dir=tmp_path / "out")

@@ -23,7 +23,6 @@
  * Everything else is rumoca's code, unchanged.
  */
 
-#define COSIM_VR_SUBSTEP (VR_M + N_DISCRETE_VAL)
 #define COSIM_DEFAULT_SUBSTEP 2.5e-4
 #define COSIM_MAX_EVENT_ITERATIONS 100
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import re
 
-from .build_error import BuildError
+from ..build_error import BuildError
 
 _FUNCTION = re.compile(r"static void initialize_defaults\(ModelInstance\* m\) \{\n(.*?)\n\}",
                        re.S)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import re
 
-from .build_error import BuildError
+from ..build_error import BuildError
 
 MAX_PASSES = 8
 

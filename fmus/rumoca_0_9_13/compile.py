@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .build_error import BuildError
-from .sources import UNIT_NAME, CompilationUnit
+from ..build_error import BuildError
+from ..sources import UNIT_NAME, CompilationUnit
 
-_PACKAGE_PARENT = Path(__file__).resolve().parents[1]
+_PACKAGE_PARENT = Path(__file__).resolve().parents[2]
 _POSITION = re.compile(re.escape(UNIT_NAME) + r":(\d+):(\d+)")
 _QUOTED_NAME = re.compile(r"'([A-Za-z_][A-Za-z_0-9.]*)'")
 
@@ -35,7 +35,7 @@ def compile_model(unit: CompilationUnit, model: str) -> GeneratedModel:
     crash is reported like any other compile error.
     """
     request = json.dumps({"model": model, "text": unit.text, "filename": UNIT_NAME})
-    run = subprocess.run([sys.executable, "-m", "fmus.rumoca_worker"], input=request,
+    run = subprocess.run([sys.executable, "-m", "fmus.rumoca_0_9_13.worker"], input=request,
                          capture_output=True, text=True, cwd=_PACKAGE_PARENT)
     if run.returncode != 0:
         raise BuildError(f"{unit.location_of_class(model)}: rumoca crashed compiling model "

@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 from typing import Any, Iterator
 
-from .sources import CompilationUnit
+from ..sources import CompilationUnit
 
 _LITERAL = re.compile(r"^\s*([+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|true|false)\s*$")
 _VARIABLE_GROUPS = ("p", "x", "y", "u", "w", "z", "m")
