@@ -63,13 +63,22 @@ class FmuPlant:
         self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=description.coSimulation.modelIdentifier,
                               instanceName=instance_name)
-        self._fmu.instantiate()
+        self._log: list[str] = []
+        self._callbacks = _logging_callbacks(self._log)
+        self._fmu.instantiate(callbacks=self._callbacks)
         self._fmu.setupExperiment(startTime=0.0)
         if parameters:
             self._fmu.setReal([self._vr[n] for n in parameters],
                               [float(v) for v in parameters.values()])
         self._fmu.enterInitializationMode()
-        self._fmu.exitInitializationMode()
+        try:
+            self._fmu.exitInitializationMode()
+        except Exception:  # fmpy's FMICallException; the FMU logged why
+            self._fmu.freeInstance()
+            shutil.rmtree(self._unzipped, ignore_errors=True)
+            raise PlantError(f"{self.fmu_path.name}: initialization failed: "
+                             f"{'; '.join(self._log) or 'fmi2ExitInitializationMode returned an error'}"
+                             ) from None
         # The per-tick calls go to the binary directly: fmpy's wrappers convert
         # to and from Python lists on every call (about 3x the cost here).
         dll, self._component = self._fmu.dll, self._fmu.component
@@ -144,6 +153,24 @@ class FmuPlant:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _logging_callbacks(log: list[str]):
+    """fmpy's default FMI callbacks, with a logger that also keeps error messages in ``log``."""
+    from fmpy import calloc, free
+    from fmpy.fmi1 import printLogMessage
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+    def logger(component, instance, status, category, message):
+        if status >= 3:  # fmi2Error, fmi2Fatal
+            log.append(message.decode("utf-8", "replace"))
+        printLogMessage(component, instance, status, category, message)
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return callbacks
 
 
 class _RealPort:

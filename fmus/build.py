@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+import re
 import shutil
 import subprocess
 import tempfile
@@ -145,15 +146,40 @@ def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str, where: 
     shutil.copy(RUNTIME_C, sources / RUNTIME_C.name)
     (sources / f"{identifier}_fmu.c").write_text(
         _fmu_c_source(identifier, key, substep_vr, dependents.c_function,
-                      algebraic_passes(generated.c_source, where)))
+                      algebraic_passes(generated.c_source, where),
+                      _parameter_ranges(description, generated.integers)))
     _write_build_info(staging, generated.name, key)
     binaries = staging / "binaries" / "linux64"
     binaries.mkdir(parents=True)
     _gcc(gcc, sources / f"{identifier}_fmu.c", binaries / f"{identifier}.so", where)
 
 
+_SUBSCRIPTS = re.compile(r"\[[\d,\s]+\]")
+
+
+def _parameter_ranges(description: str, integers: frozenset[str]) -> str:
+    """C table of the parameters that fmi2ExitInitializationMode checks: every parameter
+    with a ``min`` or ``max`` in modelDescription.xml, and every Integer one (whose
+    value must be a whole number)."""
+    import xml.etree.ElementTree as ET
+    rows = []
+    for var in ET.fromstring(description).iter("ScalarVariable"):
+        name, real = var.get("name"), var[0]
+        if var.get("causality") != "parameter" or name == model_description.SUBSTEP_NAME:
+            continue
+        integer = _SUBSCRIPTS.sub("", name) in integers
+        if real.get("min") is None and real.get("max") is None and not integer:
+            continue
+        low = repr(float(real.get("min"))) if real.get("min") is not None else "-INFINITY"
+        high = repr(float(real.get("max"))) if real.get("max") is not None else "INFINITY"
+        rows.append(f'    {{{var.get("valueReference")}u, "{name}", {low}, {high}, {int(integer)}}},\n')
+    table = ("static const CosimRange cosim_ranges[] = {\n" + "".join(rows) + "};\n"
+             if rows else "")
+    return f"#define COSIM_N_RANGES {len(rows)}\n{table}"
+
+
 def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str,
-                  passes: int) -> str:
+                  passes: int, ranges_c: str) -> str:
     renames = "".join(f"#define {n} rumoca_{n}\n" for n in RENAMED_ENTRY_POINTS)
     undefs = "".join(f"#undef {n}\n" for n in RENAMED_ENTRY_POINTS)
     return (f"/* {identifier}: rumoca's C code with the rover-cosim Co-Simulation runtime.\n"
@@ -162,7 +188,9 @@ def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str,
             f'#define COSIM_ALGEBRAIC_PASSES {passes}\n'
             f'static _Thread_local int cosim_stage_only = 0;  /* set by the runtime for RK4 stages */\n'
             f'{renames}#include "{identifier}_rumoca.c"\n{undefs}\n'
-            f'{dependents_c}\n#include "cosim_runtime.c"\n')
+            f'{dependents_c}\n'
+            f'typedef struct {{ fmi2ValueReference vr; const char* name; double min, max; '
+            f'int integer; }} CosimRange;\n{ranges_c}\n#include "cosim_runtime.c"\n')
 
 
 def _gcc(gcc: str, source: Path, target: Path, where: str) -> None:

@@ -60,8 +60,8 @@ MODEL_FILES = {
     "WrongIfEquation": ("known_wrong/WrongIfEquation.mo",),
     "WrongIfEquationParameter": ("known_wrong/WrongIfEquationParameter.mo",),
     "WrongInitialEquation": ("known_wrong/WrongInitialEquation.mo",),
-    "WrongMatrixArgument": ("known_wrong/WrongMatrixArgument.mo",),
     "SubsetNegativeArrayLiteral": ("SubsetNegativeArrayLiteral.mo",),
+    "SubsetComponents": ("SubsetComponents.mo", "SubsetUnits.mo", LIB),
 }
 
 
@@ -596,7 +596,68 @@ def test_function_if_branch_workaround(fmu):
     assert error < TOL
 
 
-# --- 11. silently wrong
+# --- 11. composition: a component array with modifiers, SI type aliases
+
+def contact_force(law: int, k: float, damping: float, x: float, v: float) -> float:
+    """SubsetContactLaw.F written out (scale = 0.1 m, k_stiff = 1.5 k)."""
+    if law == 1:
+        return 1.5 * k * x + damping * v
+    if law == 2:
+        return k * 0.1 * soft_spring(x, 0.1) + damping * v
+    return k * x + damping * v
+
+
+@pytest.mark.parametrize("parameters", [{}, {"k": 150.0, "damping": 0.8, "law[1]": 2.0,
+                                             "law[2]": 0.0, "law[3]": 1.0, "single.law": 2.0}],
+                         ids=["defaults", "set-before-init"])
+def test_component_array_with_modifiers_vs_scipy(fmu, parameters):
+    """``SubsetContactLaw contact[3](each k = k, each damping = damping, law = law)`` and
+    ``SubsetContactLaw single(k = 2*k, damping = damping, law = 1)``: four masses on the
+    laws, vs DOP853 over 5 s; tolerance 1e-8 (softSpring is C1, see section 7).
+
+    The top-level parameters set before initialization must reach every element
+    through the modifiers (binding unfold and dependents through a component),
+    ``law = law`` must give element i the value law[i], the component's derived
+    binding k_stiff = 1.5*k must follow, and the outputs F (copies of the
+    components' forces) must equal the laws at the FMU's own states (1e-12)."""
+    k, damping = parameters.get("k", 100.0), parameters.get("damping", 0.5)
+    laws = [int(parameters.get(f"law[{i}]", d)) for i, d in ((1, 0), (2, 1), (3, 2))]
+    laws.append(int(parameters.get("single.law", 1)))
+    stiffness = [k, k, k, 2 * k]
+
+    def rhs(_, y):
+        x, v = y[:4], y[4:]
+        return [*v, *(-contact_force(laws[i], stiffness[i], damping, x[i], v[i]) for i in range(4))]
+    names = [f"x[{i}]" for i in range(1, 5)] + [f"v[{i}]" for i in range(1, 5)]
+    t, y = simulate(fmu("SubsetComponents"), names + [f"F[{i}]" for i in range(1, 5)], 5.0,
+                    parameters)
+    x0 = [0.1, 0.2, 0.3, -0.05]
+    expected = reference(rhs, x0 + [0.0] * 4, t, kinks=[
+        lambda _, yy, i=i: abs(yy[i]) - 0.1 for i in range(4)] + [
+        lambda _, yy, i=i: yy[i] for i in range(4)])
+    error = max_error(y[:, :8], expected)
+    record(f"components {'defaults' if not parameters else 'set'}", error)
+    assert error < TOL
+    forces = np.array([[contact_force(laws[i], stiffness[i], damping, row[i], row[4 + i])
+                        for i in range(4)] for row in y[:, :8]])
+    assert max_error(y[:, 8:], forces) < 1e-12
+    assert len(set(laws)) == 3, "every law is exercised"
+
+
+def test_si_type_aliases_give_units(fmu):
+    """``type Force = Real(final quantity="Force", final unit="N")`` and its kind: every
+    variable declared with an alias carries the alias's unit in modelDescription.xml,
+    in the model and in its components."""
+    with zipfile.ZipFile(fmu("SubsetComponents")) as archive:
+        root = ET.fromstring(archive.read("modelDescription.xml"))
+    units = {v.get("name"): v[0].get("unit") for v in root.iter("ScalarVariable")}
+    expected = {"x[1]": "m", "v[4]": "m/s", "F[2]": "N", "k": "N/m", "damping": "N.s/m",
+                "m": "kg", "contact[2].F": "N", "contact[3].k_stiff": "N/m",
+                "single.scale": "m", "single.d_dot": "m/s"}
+    assert {n: units[n] for n in expected} == expected
+
+
+# --- 12. silently wrong
 
 def test_if_equation_algebraic_is_refused(fmu):
     """rumoca 0.9.13 leaves an algebraic variable defined by an if-equation at 0 (its C
@@ -623,17 +684,7 @@ def test_initial_equation(fmu):
     assert max_error(y[:, 0], 2 * np.exp(-t)) < TOL
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "rumoca 0.9.13: a function with a matrix argument compiles but reads A[i, j] as "
-    "A[1, j] (the row subscript is lost)"))
-def test_function_with_matrix_argument(fmu):
-    """rate = element22(A) = 2: x = exp(-2*t); tolerance 1e-8."""
-    t, y = simulate(fmu("WrongMatrixArgument"), ["x", "rate"], 2.0)
-    assert y[0, 1] == 2.0
-    assert max_error(y[:, 0], np.exp(-2 * t)) < TOL
-
-
-# --- 12. loud failures
+# --- 13. loud failures
 
 @pytest.fixture(scope="session")
 def loud_build(tmp_path_factory):
@@ -662,7 +713,8 @@ def loud_build(tmp_path_factory):
 
 LOUD_FAILURES = ["LoudVectorFunction", "LoudModelicaReference", "LoudCIdentifier",
                  "LoudEndSubscript", "LoudLoopIndexInFunction",
-                 "LoudLoopFunctionExpressionArgument", "LoudArrayStartFromArray"]
+                 "LoudLoopFunctionExpressionArgument", "LoudArrayStartFromArray",
+                 "LoudMatrixArgument"]
 
 
 @pytest.mark.parametrize("model", LOUD_FAILURES)

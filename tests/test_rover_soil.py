@@ -205,11 +205,10 @@ def test_mixed_models_drive(rover_plant_fmu):
 
 @pytest.mark.parametrize("value", [3, -1, 2.5])
 def test_a_contact_model_other_than_0_1_2_is_refused(rover_plant_fmu, value):
-    """The FMU refuses it (NaN start height, the first doStep fails), the equilibrium
+    """The FMU refuses it at initialization, naming parameter and value; the equilibrium
     start names it ..."""
-    with FmuPlant(rover_plant_fmu, STEP, models((1, 1, 1, value, 1, 1))) as plant:
-        with pytest.raises(PlantError):
-            plant.step(0)
+    with pytest.raises(PlantError, match=rf"contact_model\[4\] = {value:g}: "):
+        FmuPlant(rover_plant_fmu, STEP, models((1, 1, 1, value, 1, 1)))
     with pytest.raises(StartError, match=rf"contact_model\[4\] = {value:g}: not a contact model"):
         equilibrium_parameters(rover_plant_fmu, parameters=models((1, 1, 1, value, 1, 1)))
 

@@ -171,8 +171,8 @@ model RoverPlant
   parameter Real rate_steer_max(unit="rad/s") = 0.24 "Steering actuator: maximum rate (driving torque 0)";
   parameter Real T_res_max(unit="N.m") = 1 "Maximum steering resistance (scrubbing) torque T_res,max";
   parameter Real k_delta(unit="s/rad") = 10 "Steer resistance torque parameter: T_res = -T_res_max*tanh(k_delta*delta_dot)";
-  parameter Integer drive_mode = 0 "Drive axes: 0 = torque input T_drive_cmd, 1 = wheel-rate PI servo on omega_cmd";
-  parameter Integer steer_mode = 0 "Steering axes: 0 = torque input T_steer_cmd, 1 = steering-angle PD servo on delta_cmd";
+  parameter Integer drive_mode(min = 0, max = 1) = 0 "Drive axes: 0 = torque input T_drive_cmd, 1 = wheel-rate PI servo on omega_cmd";
+  parameter Integer steer_mode(min = 0, max = 1) = 0 "Steering axes: 0 = torque input T_steer_cmd, 1 = steering-angle PD servo on delta_cmd";
   parameter Real K_p_drive(unit="N.m.s/rad") = 100 "Drive servo proportional gain (a 0.2 rad/s step on flat ground settles to 2 % within 1.5 s; 0.95 s measured)";
   parameter Real K_i_drive(unit="N.m/rad") = 200 "Drive servo integral gain (integration stops while the output is limited)";
   parameter Real K_p_steer(unit="N.m/rad") = 150 "Steering servo proportional gain (a 0.3 rad step settles to 2 % within 2.5 s; 1.66 s measured, the 0.24 rad/s rate limit alone takes 1.25 s)";
@@ -187,13 +187,8 @@ model RoverPlant
   parameter Real k_vy(unit="s/m") = 10 "Velocity scaling of the lateral tanh (3.86)";
   parameter Real mu_x(unit="1") = tan(phi_SS) "Longitudinal friction coefficient tan(phi_SS) (3.78)";
   parameter Real mu_y(unit="1") = tan(phi_MS) "Lateral friction coefficient tan(phi_MS) (3.79)";
-  parameter Integer contact_model[6] = {0, 0, 0, 0, 0, 0}
-    "Contact model per wheel: 0 = synthesis spring-damper/tanh model (3.69), (3.85), (3.86); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40); any other value makes the start state NaN, so the first doStep fails";
-  parameter Real contact_model_check(unit="m") = sqrt(-(abs(contact_model[1]*(contact_model[1] - 1)*(contact_model[1] - 2))
-    + abs(contact_model[2]*(contact_model[2] - 1)*(contact_model[2] - 2)) + abs(contact_model[3]*(contact_model[3] - 1)*(contact_model[3] - 2))
-    + abs(contact_model[4]*(contact_model[4] - 1)*(contact_model[4] - 2)) + abs(contact_model[5]*(contact_model[5] - 1)*(contact_model[5] - 2))
-    + abs(contact_model[6]*(contact_model[6] - 1)*(contact_model[6] - 2))))
-    "0 if every wheel uses contact model 0, 1 or 2, else NaN (rumoca 0.9.13 drops assert()); added to the start height";
+  parameter Integer contact_model[6](each min = 0, each max = 2) = {0, 0, 0, 0, 0, 0}
+    "Contact model per wheel: 0 = synthesis spring-damper/tanh model (3.69), (3.85), (3.86); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40) (any other value fails fmi2ExitInitializationMode)";
   parameter Real b_wheel(unit="m") = 0.12 "Wheel width (ExoMars wheel), for the soil models";
 
   // ---------------- TerRA (contact_model[i] = 1): the loose dry sand of SingleWheelRig.mo (reasons in its header)
@@ -238,7 +233,7 @@ model RoverPlant
   parameter Real bw_F_ramp(unit="N") = 10 "Normal force of (3.35) over which the damper sets in at touchdown (else a force step of bw_d_damp*v_impact)";
 
   // ---------------- Terrain z_g(x, y) in the inertial frame
-  parameter Integer terrain = 0 "Terrain: 0 = flat (z = 0), 1 = kink(s), 2 = kink(s) plus unevenness";
+  parameter Integer terrain(min = 0, max = 2) = 0 "Terrain: 0 = flat (z = 0), 1 = kink(s), 2 = kink(s) plus unevenness";
   parameter Real kink_position(unit="m") = -1 "Inertial x of the kink line (level for x below, kink_angle above)";
   parameter Real kink_angle(unit="rad") = 0.174532925199433 "Slope angle after the kink (10 deg, uphill in +x)";
   parameter Real kink_width(unit="m") = 0.02 "Transition length of the rounded kinks";
@@ -292,7 +287,7 @@ model RoverPlant
   input Real delta_cmd[6](each unit="rad", each start = 0) "Steering angle commands (steer_mode = 1)";
 
   // ---------------- States (sensor outputs and ground truth)
-  output Real r_0[3](each unit="m", start = {x_start, y_start, z_start + contact_model_check}, each fixed = true)
+  output Real r_0[3](each unit="m", start = {x_start, y_start, z_start}, each fixed = true)
     "Ground truth: position r_{r|0} of the rover frame origin, inertial frame";
   output Real rpy[3](each unit="rad", start = {roll_start, pitch_start, yaw_start}, each fixed = true)
     "RPY angles (roll, pitch, yaw) of the rover frame (3.10)";

@@ -85,7 +85,7 @@ model SingleWheelRig
   parameter Real k_vx(unit="s/m") = 10 "Slip-velocity scaling of the longitudinal tanh";
 
   // Contact model selection
-  parameter Integer contact_model = 0 "Contact model: 0 = synthesis model (3.67)-(3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40)";
+  parameter Integer contact_model(min = 0, max = 2) = 0 "Contact model: 0 = synthesis model (3.67)-(3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40)";
   parameter Real b_wheel(unit="m") = 0.12 "Wheel width (ExoMars wheel), for the soil models";
   parameter Real h_drop(unit="m") = 0.05 "Soil models: height of the rim above the ground at t = 0 (released at rest)";
 
@@ -140,7 +140,7 @@ model SingleWheelRig
   parameter Real tan_alpha_2(unit="1") = tan(alpha_2) "tan(alpha_2), derived";
 
   // Drive
-  parameter Integer drive_mode = 0 "Drive mode: 0 = torque input T_cmd, 1 = PI rate servo on omega_cmd";
+  parameter Integer drive_mode(min = 0, max = 1) = 0 "Drive mode: 0 = torque input T_cmd, 1 = PI rate servo on omega_cmd";
   parameter Real K_p(unit="N.m.s/rad") = 200 "Servo proportional gain";
   parameter Real K_i(unit="N.m/rad") = 400 "Servo integral gain (no anti-windup)";
   parameter Real T_max(unit="N.m") = 30 "Drive actuator torque limit";

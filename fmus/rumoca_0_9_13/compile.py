@@ -26,6 +26,9 @@ class GeneratedModel:
     c_source: str
     model_description: str
     dae: dict[str, Any]
+    integers: frozenset[str] = frozenset()
+    """Variables declared ``Integer`` or ``Boolean`` (array names without subscripts):
+    rumoca writes every variable as a Real in modelDescription.xml."""
 
 
 def compile_model(unit: CompilationUnit, model: str) -> GeneratedModel:
@@ -50,7 +53,23 @@ def compile_model(unit: CompilationUnit, model: str) -> GeneratedModel:
     c_name = f"sources/{model.replace('.', '_')}.c"
     if c_name not in files:
         c_name = next(p for p in files if p.endswith(".c"))
-    return GeneratedModel(model, files[c_name], files["modelDescription.xml"], reply["dae"])
+    dae = reply["dae"]
+    return GeneratedModel(model, files[c_name], files["modelDescription.xml"], dae,
+                          _declared_integers(dae, unit))
+
+
+def _declared_integers(dae: dict[str, Any], unit: CompilationUnit) -> frozenset[str]:
+    """Names of the variables whose declaration (``source_span``: type and name) is an
+    Integer or Boolean one."""
+    data = unit.text.encode("utf-8")
+    names = set()
+    for group in ("p", "x", "y", "u", "w", "z", "m"):
+        for name, var in dae.get(group, {}).items():
+            span = var.get("source_span") or {}
+            declared = data[span.get("start", 0):span.get("end", 0)].decode("utf-8", "replace")
+            if re.match(r"(Integer|Boolean)\s", declared):
+                names.add(name)
+    return frozenset(names)
 
 
 def _diagnostic_line(unit: CompilationUnit, message: str) -> str:

@@ -8,7 +8,7 @@ What is changed, and why (each item fails fmpy's validator or misstates the FMU)
   toolchain it was built from;
 * ``der(x)`` variables get ``derivative=`` (the index of ``x``);
 * array start values written as ``"[1.0, 2.0]"`` on every element become the
-  element's own value;
+  element's own value; ``min``/``max`` written ``"(-1)"`` become plain numbers;
 * variables with ``initial="calculated"`` lose their start value;
 * states declared ``output`` get back the output causality that rumoca drops;
 * parameters computed from other parameters become ``calculatedParameter``,
@@ -90,6 +90,11 @@ def _fix_variable(var: ET.Element, calculated_parameters: frozenset[str],
         real.set("start", _element_start(name, start))
     elif start is not None:
         real.set("start", _plain_numbers(start))
+    for bound in ("min", "max"):
+        if real.get(bound) is not None:
+            real.set(bound, _plain_numbers(real.get(bound)))
+            if not _is_number(real.get(bound)):
+                raise ValueError(f"variable {name}: {bound} {real.get(bound)!r} is not a number")
     if var.get("causality") == "input" and "start" not in real.attrib:
         real.set("start", "0.0")
     if var.get("initial") == "calculated" or var.get("causality") == "independent":

@@ -13,6 +13,10 @@
  *                     exactly) are handled with rumoca's own Model Exchange
  *                     event machinery (rumoca: none in Co-Simulation).
  *   fmi2ExitInitializationMode
+ *                     refuses a parameter outside its declared min/max, or an
+ *                     Integer one that is not a whole number (table
+ *                     cosim_ranges, generated from modelDescription.xml; the
+ *                     logger names parameter and value), then
  *                     re-evaluates parameter bindings and start expressions
  *                     from the parameters set before initialization (rumoca:
  *                     evaluated once at instantiation), then performs the
@@ -36,10 +40,19 @@ typedef struct {
     const fmi2CallbackFunctions* callbacks;
 } CosimInstance;
 
+/* The message is passed as the logger's format, with any '%' doubled: a logger that
+ * does not expand the variadic arguments (fmpy's, in Python) still shows the text. */
 static void cosim_log_error(CosimInstance* ci, const char* message) {
+    char format[512];
+    size_t n = 0;
+    for (const char* p = message; *p && n + 2 < sizeof format; p++) {
+        if (*p == '%') format[n++] = '%';
+        format[n++] = *p;
+    }
+    format[n] = '\0';
     if (ci->callbacks && ci->callbacks->logger) {
         ci->callbacks->logger(ci->callbacks->componentEnvironment, ci->model.instance_name,
-                              fmi2Error, "logError", "%s", message);
+                              fmi2Error, "logError", format);
     }
 }
 
@@ -148,8 +161,33 @@ FMI2_EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     return fmi2OK;
 }
 
+/* fmi2OK if every parameter of cosim_ranges is within its range (and whole if Integer),
+ * else fmi2Error with one log line naming the first parameter that is not. */
+static fmi2Status cosim_check_ranges(CosimInstance* ci) {
+#if COSIM_N_RANGES > 0
+    for (int k = 0; k < COSIM_N_RANGES; k++) {
+        const CosimRange* r = &cosim_ranges[k];
+        double v;
+        if (rumoca_fmi2GetReal(ci, &r->vr, 1, &v) != fmi2OK) return fmi2Error;
+        int outside = !(v >= r->min && v <= r->max);
+        if (outside || (r->integer && v != floor(v))) {
+            char message[256];
+            snprintf(message, sizeof message, "parameter %s = %.17g: %s [%.17g, %.17g]",
+                     r->name, v, outside ? "outside its range" : "not an integer in its range",
+                     r->min, r->max);
+            cosim_log_error(ci, message);
+            return fmi2Error;
+        }
+    }
+#else
+    (void)ci;
+#endif
+    return fmi2OK;
+}
+
 FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CosimInstance* ci = (CosimInstance*)c;
+    if (cosim_check_ranges(ci) != fmi2OK) return fmi2Error;
     cosim_update_dependents(&ci->model);
     cosim_derivatives(&ci->model);
     fmi2Status s = rumoca_fmi2ExitInitializationMode(c);
