@@ -112,10 +112,6 @@ model SingleWheelRig
   parameter Real terra_v_min(unit="m/s") = 1e-4 "TerRA regularization: floor of |v_sl| in the shear-point target (3.62)";
   parameter Real terra_l_min(unit="m") = 1e-3 "TerRA regularization: floor of the contact length in divisions (3.53), (3.63)";
   parameter Real terra_F_ramp(unit="N") = 10 "TerRA regularization: spring force over which the damping (3.48) sets in at touchdown (else a force step of k_d*2*sqrt(k_s*m)*v_impact)";
-  parameter Real terra_d_star(unit="m") = (m_load*g/terra_k_s)^(1/terra_k_exp) "TerRA minimum sinkage d* (3.52), derived";
-  parameter Real terra_tan_phi(unit="1") = tan(terra_phi) "tan(phi), derived";
-  parameter Real terra_K_pass(unit="1") = tan(0.785398163397448 + 0.5*terra_phi) "tan(pi/4 + phi/2) of (3.64), derived";
-  parameter Real terra_c_damp(unit="N.s/m") = terra_k_d*2*sqrt(terra_k_s*m_load) "TerRA damping coefficient k_d*2*sqrt(k_s*m) of (3.48), derived";
 
   // Bekker-Wong (contact_model = 2): Wong's dry sand (Land Locomotion Lab), [Won08] Table 2.3
   parameter Real bw_n(unit="1") = 1.1 "Bekker sinkage exponent n (3.32)";
@@ -127,6 +123,16 @@ model SingleWheelRig
   parameter Real bw_d_damp(unit="N.s/m") = 800 "Vertical damper in the normal force (about critical for the 10 kN/m tangent stiffness at the static sinkage and m_load)";
   parameter Real bw_v_eps(unit="m/s") = 0.005 "Regularization speed of slip, rolling and compaction direction";
   parameter Real bw_F_ramp(unit="N") = 10 "Normal force of (3.35) over which the damper sets in at touchdown (else a force step of bw_d_damp*v_impact)";
+
+  WheelContact wheel(contact_model = contact_model, r_wheel = r_wheel, b_wheel = b_wheel, m_wheel = m_load, g = g,
+    k_s = k_s, k_d = k_d, mu_x = tan(phi_SS), k_vx = k_vx,
+    terra_k_s = terra_k_s, terra_k_exp = terra_k_exp, terra_k_el = terra_k_el, terra_k_d = terra_k_d, terra_phi = terra_phi,
+    terra_coh = terra_coh, terra_rho = terra_rho, terra_k_j = terra_k_j, terra_T_xm = terra_T_xm, terra_k_v = terra_k_v,
+    terra_k_sls_max = terra_k_sls_max, terra_k_sls_0 = terra_k_sls_0, terra_k_sls_exp = terra_k_sls_exp, terra_b_res = terra_b_res,
+    terra_k_P = terra_k_P, terra_k_I = terra_k_I, terra_k_aw = terra_k_aw, terra_T_peak = terra_T_peak, terra_d_guard = terra_d_guard,
+    terra_v_min = terra_v_min, terra_l_min = terra_l_min, terra_F_ramp = terra_F_ramp,
+    bw_n = bw_n, bw_k_c = bw_k_c, bw_k_phi = bw_k_phi, bw_coh = bw_coh, bw_phi = bw_phi, bw_k_j = bw_k_j, bw_d_damp = bw_d_damp,
+    bw_v_eps = bw_v_eps, bw_F_ramp = bw_F_ramp) "Contact of the wheel: the law of contact_model with this rig's parameters";
 
   // Terrain
   parameter Real alpha_0(unit="rad") = 0 "Slope angle before kink 1";
@@ -195,47 +201,9 @@ model SingleWheelRig
   Real penetration_rate(unit="m/s") "Sinkage rate d_dot (3.68)";
   Real tangential_speed(unit="m/s") "Contact point velocity v_t along the ground tangent";
   Real slip_velocity(unit="m/s") "Slip velocity omega*r - v_t (3.84), (3.50)";
-  Real normal_force(unit="N") "Normal contact force (3.69), (3.49), (3.35)";
-  Real longitudinal_force(unit="N") "Longitudinal contact force along the ground tangent (3.85), (3.66), (3.35)";
-  Real contact_torque(unit="N.m") "Torque of the contact forces about the drive axis, against the drive";
   Real omega_error(unit="rad/s") "Wheel rate error omega_cmd - omega";
   Real T_selected(unit="N.m") "Drive torque before the actuator limit";
   Real drive_torque(unit="N.m") "Actual (limited) drive torque";
-  Real effective_sinkage(unit="m") "Effective sinkage d_eff (3.41)";
-  Real slip_sinkage(unit="m") "Non-effective sinkage d_nEff (3.41)";
-
-  // TerRA locals (contact_model = 1; the expensive ones are 0 otherwise)
-  Real terra_on(unit="1") "1 when contact_model = 1, else 0";
-  Real terra_d_eff(unit="m") "Effective sinkage d - d_nEff (3.41)";
-  Real terra_top(unit="m") "Peak sinkage in effect max(d_peak, d_eff): beyond the peak the virgin curve holds";
-  Real terra_F_peak(unit="N") "Peak force (3.44)";
-  Real terra_layer(unit="m") "Elastic layer Delta_el (3.47)";
-  Real terra_F_spring(unit="N") "Spring force (3.45) with d_pl = d_peak - Delta_el (3.46)";
-  Real terra_contact(unit="1") "1 while the spring force is positive, else 0";
-  Real terra_length(unit="m") "Contact length l (3.55)";
-  Real terra_d_sls(unit="m/s") "Slip-sinkage rate (3.51)";
-  Real terra_d_out(unit="m/s") "Outward sinkage rate (3.53)";
-  Real terra_d_out_peak(unit="m/s") "Peak share of the outward rate (3.57)";
-  Real terra_d_nEff_rate(unit="m/s") "Rate of the non-effective sinkage (3.56), (3.58)";
-  Real terra_d_eff_rate(unit="m/s") "Effective sinkage rate (3.42)";
-  Real terra_d_peak_rate(unit="m/s") "Peak sinkage rate (3.43), (3.59)";
-  Real terra_F_damp(unit="N") "Damping force (3.48)";
-  Real terra_F_N(unit="N") "Normal force (3.49)";
-  Real terra_F_tr(unit="N") "Traction force magnitude (3.63)";
-  Real terra_F_res_max(unit="N") "Maximum resistance force (3.64)";
-  Real terra_F_res_pi(unit="N") "Resistance PI law (3.65)";
-  Real terra_F_res(unit="N") "Limited resistance force (3.66)";
-  Real terra_F_x(unit="N") "Longitudinal force on the wheel (3.66)";
-  Real terra_x_m_target(unit="m") "Target of the shear-point filter (3.62)";
-
-  // Bekker-Wong locals (contact_model = 2; 0 otherwise)
-  Real bw_i_slip(unit="1") "Slip (3.38), regularized";
-  Real bw_roll(unit="1") "Rolling factor tanh(omega*r/v_eps)";
-  Real bw_travel(unit="1") "Travel factor tanh(v_t/v_eps)";
-  Real bw_F_z(unit="N") "Normal force of (3.35)";
-  Real bw_F_N(unit="N") "Normal force with the damper";
-  Real bw_F_x(unit="N") "Drawbar pull of (3.35)";
-  Real bw_M(unit="N.m") "Shear moment about the axle";
 
 equation
   // Terrain under the wheel centre
@@ -251,63 +219,32 @@ equation
   tangential_speed = vx*cos_beta + vz*sin_beta;
   slip_velocity = omega*r_wheel - tangential_speed; // (3.84), (3.50)
 
-  // TerRA (3.41)-(3.66)
-  terra_on = noEvent(if contact_model == 1 then 1 else 0);
-  terra_d_eff = penetration - d_nEff; // (3.41)
-  terra_top = max(d_peak, terra_d_eff);
-  terra_F_peak = noEvent(if contact_model == 1 then TerRA.peakForce(terra_top, terra_k_s, terra_k_exp) else 0); // (3.44)
-  terra_layer = terra_F_peak/terra_k_el; // (3.47)
-  terra_F_spring = max(terra_k_el*(terra_d_eff - (terra_top - terra_layer)), 0); // (3.45), (3.46)
-  terra_contact = noEvent(if terra_F_spring > 0 then 1 else 0);
-  terra_length = noEvent(if contact_model == 1 then TerRA.contactLength(penetration, r_wheel) else 0); // (3.55)
-  terra_d_sls = noEvent(if terra_F_spring > 0 then TerRA.slipSinkageRate(penetration, slip_velocity, terra_k_sls_max, terra_k_sls_0, terra_k_sls_exp) else 0); // (3.51)
-  terra_d_out = TerRA.outwardRate(penetration, terra_d_star, terra_length, tangential_speed, ground_slope, terra_tan_phi, terra_l_min); // (3.52)-(3.54)
-  terra_d_out_peak = TerRA.peakShare(d_peak, terra_d_eff, terra_layer)*terra_d_out; // (3.57)
-  terra_d_nEff_rate = terra_d_sls - (terra_d_out - terra_d_out_peak)*min(max(d_nEff, 0)/terra_d_guard, 1); // (3.56), (3.58)
-  terra_d_eff_rate = penetration_rate - terra_d_nEff_rate; // (3.42)
-  terra_d_peak_rate = noEvent(if terra_d_eff >= d_peak then max(terra_d_eff_rate, 0) + (terra_d_eff - d_peak)/terra_T_peak else -terra_d_out_peak); // (3.43), (3.59)
-  terra_F_damp = min(terra_F_spring/terra_F_ramp, 1)*terra_c_damp*max(terra_d_eff_rate, 0); // (3.48), set in over terra_F_ramp
-  terra_F_N = max(terra_F_spring + terra_F_damp, 0); // (3.49)
-  terra_F_tr = noEvent(if contact_model == 1 then (terra_F_N*terra_tan_phi + terra_coh*b_wheel*terra_length)*TerRA.tractionShare(j_m, x_m, max(terra_length, terra_l_min), terra_k_j) else 0); // (3.33), (3.63)
-  terra_F_res_max = TerRA.passiveResistance(penetration, terra_rho, g, terra_K_pass, terra_coh, terra_b_res); // (3.64)
-  terra_F_res_pi = terra_k_P*(tangential_speed*terra_F_res_max + terra_k_I*s_res); // (3.65)
-  terra_F_res = min(max(terra_F_res_pi, -terra_F_res_max), terra_F_res_max); // (3.66)
-  terra_F_x = noEvent(if contact_model == 1 then terra_F_tr*tanh(slip_velocity/terra_k_v) - terra_F_res else 0); // (3.66), on the wheel, positive forward
-  terra_x_m_target = TerRA.shearPointTarget(tangential_speed, slip_velocity, j_m, terra_v_min); // (3.62)
-  der(d_nEff) = terra_on*terra_d_nEff_rate; // (3.58)
-  der(d_peak) = terra_on*terra_d_peak_rate; // (3.59)
-  der(j_m) = terra_on*terra_contact*slip_velocity; // (3.61)
-  der(x_m) = terra_on*(terra_x_m_target - x_m)/terra_T_xm; // (3.62)
-  der(s_res) = terra_on*(tangential_speed*terra_F_res_max - (terra_F_res_pi - terra_F_res)/(terra_k_P*terra_k_aw)); // (3.65)
-
-  // Bekker-Wong (3.32)-(3.40)
-  bw_i_slip = BekkerWong.slipRatio(slip_velocity, omega*r_wheel, tangential_speed, bw_v_eps); // (3.38)
-  bw_roll = noEvent(if contact_model == 2 then tanh(omega*r_wheel/bw_v_eps) else 0);
-  bw_travel = noEvent(if contact_model == 2 then tanh(tangential_speed/bw_v_eps) else 0);
-  bw_F_z = noEvent(if contact_model == 2 then BekkerWong.normalForce(penetration, bw_i_slip, bw_roll, bw_travel, r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0); // (3.35)
-  bw_F_x = noEvent(if contact_model == 2 then BekkerWong.drawbarPull(penetration, bw_i_slip, bw_roll, bw_travel, r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0); // (3.35)
-  bw_M = noEvent(if contact_model == 2 then BekkerWong.shearMoment(penetration, bw_i_slip, bw_roll, bw_travel, r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0);
-  bw_F_N = noEvent(if penetration > 0 then max(bw_F_z + min(bw_F_z/bw_F_ramp, 1)*bw_d_damp*penetration_rate, 0) else 0);
-
-  // Contact forces of the selected model
-  normal_force = noEvent(if contact_model == 1 then terra_F_N
-    else if contact_model == 2 then bw_F_N
-    else WheelGroundContact.normalForce(penetration, penetration_rate, k_s, k_d)); // (3.69), (3.49), (3.35)
-  longitudinal_force = noEvent(if contact_model == 1 then terra_F_x
-    else if contact_model == 2 then bw_F_x
-    else WheelGroundContact.longitudinalForce(normal_force, slip_velocity, phi_SS, k_vx)); // (3.85), (3.66), (3.35)
-  contact_torque = noEvent(if contact_model == 2 then bw_M else r_wheel*longitudinal_force);
-  effective_sinkage = noEvent(if contact_model == 1 then terra_d_eff else penetration);
-  slip_sinkage = noEvent(if contact_model == 1 then d_nEff else 0);
+  // Contact: the law of contact_model (WheelContact), fed with the kinematics and the TerRA states
+  wheel.d = 1.0*penetration;
+  wheel.d_dot = 1.0*penetration_rate;
+  wheel.v_cx = 1.0*tangential_speed;
+  wheel.v_slip = 1.0*slip_velocity;
+  wheel.omega = 1.0*omega;
+  wheel.tan_incline = 1.0*ground_slope; // (3.54): the ground inclination in the driving direction
+  wheel.d_nEff = 1.0*d_nEff;
+  wheel.d_peak = 1.0*d_peak;
+  wheel.j_m = 1.0*j_m;
+  wheel.x_m = 1.0*x_m;
+  wheel.s_res = 1.0*s_res;
+  der(d_nEff) = 1.0*wheel.d_nEff_rate; // (3.58)
+  der(d_peak) = 1.0*wheel.d_peak_rate; // (3.59)
+  der(j_m) = 1.0*wheel.j_m_rate; // (3.61)
+  der(x_m) = 1.0*wheel.x_m_rate; // (3.62)
+  der(s_res) = 1.0*wheel.s_res_rate; // (3.65)
 
   // Carriage: tangent (cos beta, sin beta), normal (-sin beta, cos beta)
   der(x) = vx;
   der(z) = vz;
-  m_load*der(vx) = longitudinal_force*cos_beta - normal_force*sin_beta - F_resist;
-  m_load*der(vz) = longitudinal_force*sin_beta + normal_force*cos_beta - m_load*g;
+  m_load*der(vx) = wheel.force_x*cos_beta - wheel.normal_force*sin_beta - F_resist;
+  m_load*der(vz) = wheel.force_x*sin_beta + wheel.normal_force*cos_beta - m_load*g;
 
   // Wheel
-  I_drive*der(omega) = drive_torque - contact_torque; // (3.27)
+  I_drive*der(omega) = drive_torque - wheel.contact_torque; // (3.27)
 
   // Drive: PI rate servo or torque input, then the actuator limit
   omega_error = omega_cmd - omega;
@@ -320,11 +257,11 @@ equation
   z_ground = 1.0*ground_height;
   beta = 1.0*ground_angle;
   sinkage = 1.0*penetration;
-  F_N = 1.0*normal_force;
+  F_N = 1.0*wheel.normal_force;
   v_sl = 1.0*slip_velocity;
-  F_x = 1.0*longitudinal_force;
+  F_x = 1.0*wheel.force_x;
   T_drive = 1.0*drive_torque;
-  sinkage_eff = 1.0*effective_sinkage;
-  sinkage_nEff = 1.0*slip_sinkage;
+  sinkage_eff = 1.0*wheel.effective_sinkage;
+  sinkage_nEff = 1.0*wheel.slip_sinkage;
 
 end SingleWheelRig;
