@@ -25,7 +25,7 @@ BEKKER = rig_parameters(2)
 SOIL = tr.TerraParameters()
 D_STAR = (16.67 * 9.81 / SOIL.k_s) ** (1 / SOIL.k_exp)   # m, minimum sinkage (3.52), 25.4 mm
 SIGNALS = ("x", "vx", "omega", "v_sl", "sinkage", "sinkage_eff", "sinkage_nEff", "beta",
-           "d_peak", "terra_layer", "tangential_speed", "F_N")
+           "d_peak", "wheel.terra_layer", "tangential_speed", "F_N")
 
 
 def rig_inputs(omega_cmd: float = 0.5, F_resist: float = 10.0, t_drive: float = 2.0):
@@ -133,7 +133,7 @@ def test_plastic_sinkage_stays_while_the_wheel_stands(single_wheel_rig_fmu):
     less than 1e-9 m. Measured: d_pl = 37.4 mm, changes below 1e-12 m.
     """
     run = run_fmu(single_wheel_rig_fmu, TERRA, 60.0, rig_inputs(omega_cmd=0.0))
-    plastic = run["d_peak"] - run["terra_layer"]
+    plastic = run["d_peak"] - run["wheel.terra_layer"]
     assert plastic[10_000] >= 1.3 * D_STAR, (plastic[10_000], D_STAR)
     assert np.ptp(run["d_peak"][10_000:]) < 1e-9
     assert np.ptp(run["sinkage"][10_000:]) < 1e-9

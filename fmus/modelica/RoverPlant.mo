@@ -62,25 +62,23 @@ model RoverPlant
      cosim/rover_start.py (the defaults are the flat-ground equilibrium at the
      origin for contact model 0 on every wheel).
 
-     Contact models per wheel (parameter contact_model[i]):
+     Contact models per wheel (parameter contact_model[i]), the laws of the
+     component array wheel[6] (WheelContact.mo, shared with SingleWheelRig):
      0  synthesis model (3.67)-(3.69), (3.84)-(3.86) (default; its numbers are
         those of the model before the soil models were added);
-     1  TerRA (3.41)-(3.66), package TerRA, formulated exactly as in
-        SingleWheelRig.mo (whose header documents the parameter set and the
-        reading of each printed equation), per wheel: the rig's penetration is
-        d[i] (3.67), its penetration rate d_dot[i] (3.68), its tangential speed
-        v_cx[i] (3.83), its slip velocity v_slip[i] (3.84); the ground
+     1  TerRA (3.41)-(3.66) (SingleWheelRig.mo's header documents the parameter
+        set and the reading of each printed equation), per wheel on d[i] (3.67),
+        d_dot[i] (3.68), v_cx[i] (3.83) and v_slip[i] (3.84); the ground
         inclination in the driving direction of (3.54) is
         sin(alpha_i) = t_x[i].(inertial e_z in rover axes, the third row of R).
-        The load-dependent terra_d_star (3.52) and terra_c_damp (3.48) use the
-        per-wheel share m_total/6 of the rover mass. Five states per wheel;
-        d_peak starts at terra_d_peak_start[i] (cosim/rover_start.py sets the
-        equilibrium sinkage: the soil starts plastically compacted under the
-        wheel, d_peak = d_eff);
-     2  Bekker-Wong (3.32)-(3.40), package BekkerWong, as in the rig: the
-        stresses integrated over the patch by 16-point Gauss-Legendre, a damper
-        bw_d_damp*d_dot in the normal force, and the drive axis feels the shear
-        moment bw_M (sigma is radial) instead of r_wheel*force_x.
+        The load-dependent d* (3.52) and damping (3.48) use the per-wheel share
+        m_total/6 of the rover mass. Five states per wheel, here (d_nEff, d_peak,
+        j_m, x_m, s_res); d_peak starts at terra_d_peak_start[i]
+        (cosim/rover_start.py sets the equilibrium sinkage: the soil starts
+        plastically compacted under the wheel, d_peak = d_eff);
+     2  Bekker-Wong (3.32)-(3.40): the stresses integrated over the patch by
+        16-point Gauss-Legendre, a damper bw_d_damp*d_dot in the normal force,
+        and the drive axis feels the shear moment instead of r_wheel*F_x.
      The printed soil models are planar (longitudinal only); the lateral force
      of every model is the law (3.86) -F_N*mu_y*tanh(k_vy*v_cy) with the normal
      force F_N of the wheel's model. One soil parameter set (terra_*, bw_*, the
@@ -191,7 +189,7 @@ model RoverPlant
     "Contact model per wheel: 0 = synthesis spring-damper/tanh model (3.69), (3.85), (3.86); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40) (any other value fails fmi2ExitInitializationMode)";
   parameter Real b_wheel(unit="m") = 0.12 "Wheel width (ExoMars wheel), for the soil models";
 
-  // ---------------- TerRA (contact_model[i] = 1): the loose dry sand of SingleWheelRig.mo (reasons in its header)
+  // ---------------- TerRA (contact_model[i] = 1): the loose dry sand of SingleWheelRig.mo (reasons in its header), passed to wheel[i]
   parameter Real terra_k_s = 58394 "TerRA virgin-curve coefficient k_s (3.44) [N/m^k_exp]: Bekker rigid-wheel law for Wong's dry sand";
   parameter Real terra_k_exp(unit="1") = 1.6 "TerRA virgin-curve exponent k_exp (3.44): (2n+1)/2 for n = 1.1";
   parameter Real terra_k_el(unit="N/m") = 2e5 "TerRA elastic-layer stiffness k_el (3.45), (3.47)";
@@ -214,10 +212,6 @@ model RoverPlant
   parameter Real terra_v_min(unit="m/s") = 1e-4 "TerRA regularization: floor of |v_sl| in the shear-point target (3.62)";
   parameter Real terra_l_min(unit="m") = 1e-3 "TerRA regularization: floor of the contact length in divisions (3.53), (3.63)";
   parameter Real terra_F_ramp(unit="N") = 10 "TerRA regularization: spring force over which the damping (3.48) sets in at touchdown (else a force step of k_d*2*sqrt(k_s*m)*v_impact)";
-  parameter Real terra_d_star(unit="m") = (m_total/6*g/terra_k_s)^(1/terra_k_exp) "TerRA minimum sinkage d* (3.52) at the per-wheel share m_total/6 of the rover mass, derived";
-  parameter Real terra_tan_phi(unit="1") = tan(terra_phi) "tan(phi), derived";
-  parameter Real terra_K_pass(unit="1") = tan(0.785398163397448 + 0.5*terra_phi) "tan(pi/4 + phi/2) of (3.64), derived";
-  parameter Real terra_c_damp(unit="N.s/m") = terra_k_d*2*sqrt(terra_k_s*m_total/6) "TerRA damping coefficient k_d*2*sqrt(k_s*m) of (3.48) with m = m_total/6, derived";
   parameter Real terra_d_peak_start[6](each unit="m") = {0, 0, 0, 0, 0, 0}
     "TerRA start of the peak sinkage d_peak per wheel (cosim/rover_start.py sets the equilibrium sinkage of the TerRA wheels: plastically compacted soil)";
 
@@ -231,6 +225,18 @@ model RoverPlant
   parameter Real bw_d_damp(unit="N.s/m") = 800 "Vertical damper in the normal force (about critical for the 10 kN/m tangent stiffness at the static sinkage and m_total/6)";
   parameter Real bw_v_eps(unit="m/s") = 0.005 "Regularization speed of slip, rolling and compaction direction";
   parameter Real bw_F_ramp(unit="N") = 10 "Normal force of (3.35) over which the damper sets in at touchdown (else a force step of bw_d_damp*v_impact)";
+
+  WheelContact wheel[6](contact_model = contact_model, each r_wheel = r_wheel, each b_wheel = b_wheel,
+    each m_wheel = m_total/6, each g = g, each k_s = k_s, each k_d = k_d, each mu_x = mu_x, each k_vx = k_vx,
+    each terra_k_s = terra_k_s, each terra_k_exp = terra_k_exp, each terra_k_el = terra_k_el, each terra_k_d = terra_k_d,
+    each terra_phi = terra_phi, each terra_coh = terra_coh, each terra_rho = terra_rho, each terra_k_j = terra_k_j,
+    each terra_T_xm = terra_T_xm, each terra_k_v = terra_k_v, each terra_k_sls_max = terra_k_sls_max,
+    each terra_k_sls_0 = terra_k_sls_0, each terra_k_sls_exp = terra_k_sls_exp, each terra_b_res = terra_b_res,
+    each terra_k_P = terra_k_P, each terra_k_I = terra_k_I, each terra_k_aw = terra_k_aw, each terra_T_peak = terra_T_peak,
+    each terra_d_guard = terra_d_guard, each terra_v_min = terra_v_min, each terra_l_min = terra_l_min,
+    each terra_F_ramp = terra_F_ramp, each bw_n = bw_n, each bw_k_c = bw_k_c, each bw_k_phi = bw_k_phi, each bw_coh = bw_coh,
+    each bw_phi = bw_phi, each bw_k_j = bw_k_j, each bw_d_damp = bw_d_damp, each bw_v_eps = bw_v_eps,
+    each bw_F_ramp = bw_F_ramp) "Contact of each wheel: the law of contact_model[i] with the rover's parameters (m_wheel: a sixth of the rover mass)";
 
   // ---------------- Terrain z_g(x, y) in the inertial frame
   parameter Integer terrain(min = 0, max = 2) = 0 "Terrain: 0 = flat (z = 0), 1 = kink(s), 2 = kink(s) plus unevenness";
@@ -379,57 +385,21 @@ model RoverPlant
   Real tilt[6](each unit="rad") "Contact angle: atan2(-heading.n, n.steering axis)";
   Real d[6](each unit="m") "Sinkage d_i = cos(beta)*(z_g - z_c) (3.67)";
   Real d_dot[6](each unit="m/s") "Sinkage rate (3.68): -n.v_c (z_g moves with the contact point)";
-  Real normal_force[6](each unit="N") "Normal force of the wheel's contact model (3.69), (3.49), (3.35), >= 0";
   Real t_x_norm[6](each unit="1") "Length of the heading projected into the tangent plane";
   Real t_x[6, 3](each unit="1") "Contact frame x: heading in the tangent plane (unit, rover axes)";
   Real t_y[6, 3](each unit="1") "Contact frame y: n x t_x";
   Real v_cx[6](each unit="m/s") "Contact point velocity along t_x (3.83)";
   Real v_cy[6](each unit="m/s") "Contact point velocity along t_y";
   Real v_slip[6](each unit="m/s") "Slip velocity omega*r - v_cx (3.84)";
-  Real force_x[6](each unit="N") "Longitudinal force of the wheel's contact model (3.85), (3.66), (3.35)";
   Real force_y[6](each unit="N") "Lateral force (3.86)";
   Real F_r[6, 3](each unit="N") "Contact force on the wheel, rover axes";
   Real force_s[6, 3](each unit="N") "Contact force on the wheel, axes of the non-steered s_i frame";
   Real torque_c[6, 3](each unit="N.m") "Moment of the contact force about the rover frame origin, r_c x F";
   Real tau_c_wheel[6](each unit="N.m") "Bogie joint torque of the contact force of wheel i, lever_c.F (3.7)";
-  Real contact_torque[6](each unit="N.m") "Torque of the contact forces about the drive axis, against the drive (3.27)";
-  Real effective_sinkage[6](each unit="m") "Effective sinkage d_eff (3.41): TerRA's d - d_nEff, else d";
-  Real slip_sinkage[6](each unit="m") "Non-effective sinkage d_nEff (3.41): TerRA only, else 0";
 
-  // ---------------- TerRA locals per wheel (contact_model[i] = 1; the expensive ones are 0 otherwise)
-  Real terra_on[6](each unit="1") "1 when contact_model[i] = 1, else 0";
-  Real terra_d_eff[6](each unit="m") "Effective sinkage d - d_nEff (3.41)";
-  Real terra_top[6](each unit="m") "Peak sinkage in effect max(d_peak, d_eff): beyond the peak the virgin curve holds";
-  Real terra_F_peak[6](each unit="N") "Peak force (3.44)";
-  Real terra_layer[6](each unit="m") "Elastic layer Delta_el (3.47)";
-  Real terra_F_spring[6](each unit="N") "Spring force (3.45) with d_pl = d_peak - Delta_el (3.46)";
-  Real terra_contact[6](each unit="1") "1 while the spring force is positive, else 0";
-  Real terra_length[6](each unit="m") "Contact length l (3.55)";
-  Real terra_d_sls[6](each unit="m/s") "Slip-sinkage rate (3.51)";
+  // ---------------- Ground inclination in the driving direction, for TerRA (3.54)
   Real terra_sin_alpha[6](each unit="1") "sin(alpha) of the ground inclination in the driving direction (3.54): t_x . inertial e_z";
   Real terra_tan_alpha[6](each unit="1") "tan(alpha) of the ground inclination in the driving direction (3.54)";
-  Real terra_d_out[6](each unit="m/s") "Outward sinkage rate (3.53)";
-  Real terra_d_out_peak[6](each unit="m/s") "Peak share of the outward rate (3.57)";
-  Real terra_d_nEff_rate[6](each unit="m/s") "Rate of the non-effective sinkage (3.56), (3.58)";
-  Real terra_d_eff_rate[6](each unit="m/s") "Effective sinkage rate (3.42)";
-  Real terra_d_peak_rate[6](each unit="m/s") "Peak sinkage rate (3.43), (3.59)";
-  Real terra_F_damp[6](each unit="N") "Damping force (3.48)";
-  Real terra_F_N[6](each unit="N") "Normal force (3.49)";
-  Real terra_F_tr[6](each unit="N") "Traction force magnitude (3.63)";
-  Real terra_F_res_max[6](each unit="N") "Maximum resistance force (3.64)";
-  Real terra_F_res_pi[6](each unit="N") "Resistance PI law (3.65)";
-  Real terra_F_res[6](each unit="N") "Limited resistance force (3.66)";
-  Real terra_F_x[6](each unit="N") "Longitudinal force on the wheel (3.66), positive along t_x";
-  Real terra_x_m_target[6](each unit="m") "Target of the shear-point filter (3.62)";
-
-  // ---------------- Bekker-Wong locals per wheel (contact_model[i] = 2; 0 otherwise)
-  Real bw_i_slip[6](each unit="1") "Slip (3.38), regularized";
-  Real bw_roll[6](each unit="1") "Rolling factor tanh(omega*r/v_eps)";
-  Real bw_travel[6](each unit="1") "Travel factor tanh(v_cx/v_eps)";
-  Real bw_F_z[6](each unit="N") "Normal force of (3.35)";
-  Real bw_F_N[6](each unit="N") "Normal force with the damper";
-  Real bw_F_x[6](each unit="N") "Drawbar pull of (3.35)";
-  Real bw_M[6](each unit="N.m") "Shear moment about the axle";
 
   // ---------------- Generalized forces and mass matrix blocks
   Real F_contact[3](each unit="N") "Sum of the contact forces, rover axes (3.9)";
@@ -555,9 +525,6 @@ equation
     n_r[i, :] = cos_beta[i]*({-grad_x[i], -grad_y[i], 1}*R); // terrain normal (-dz/dx, -dz/dy, 1)*cos(beta), rover axes
     d[i] = cos_beta[i]*(z_g[i] - p_c0[i, 3]); // (3.67)
     d_dot[i] = -n_r[i, :]*v_c[i, :]; // (3.68)
-    normal_force[i] = noEvent(if contact_model[i] == 1 then terra_F_N[i]
-      else if contact_model[i] == 2 then bw_F_N[i]
-      else if d[i] > 0 and k_s*d[i] + k_d*d_dot[i] > 0 then k_s*d[i] + k_d*d_dot[i] else 0); // (3.69), no adhesion; (3.49), (3.35)
     heading_n[i] = heading_r[i, :]*n_r[i, :];
     t_x_norm[i] = sqrt(1 - heading_n[i]^2); // |heading - (heading.n) n| for unit heading and n
     t_x[i, :] = (heading_r[i, :] - heading_n[i]*n_r[i, :])/t_x_norm[i];
@@ -565,61 +532,34 @@ equation
     v_cx[i] = t_x[i, :]*v_c[i, :]; // (3.83)
     v_cy[i] = t_y[i, :]*v_c[i, :];
     v_slip[i] = omega[i]*r_wheel - v_cx[i]; // (3.84)
-    force_x[i] = noEvent(if contact_model[i] == 1 then terra_F_x[i]
-      else if contact_model[i] == 2 then bw_F_x[i]
-      else normal_force[i]*mu_x*tanh(k_vx*v_slip[i])); // (3.85); (3.66), (3.35)
-    force_y[i] = -normal_force[i]*mu_y*tanh(k_vy*v_cy[i]); // (3.86), for every contact model with its normal force
-    contact_torque[i] = noEvent(if contact_model[i] == 2 then bw_M[i] else r_wheel*force_x[i]); // (3.27): Bekker-Wong's shear moment, else r*F_x
-    effective_sinkage[i] = noEvent(if contact_model[i] == 1 then terra_d_eff[i] else d[i]); // (3.41)
-    slip_sinkage[i] = noEvent(if contact_model[i] == 1 then d_nEff[i] else 0); // (3.41)
-    F_r[i, :] = force_x[i]*t_x[i, :] + force_y[i]*t_y[i, :] + normal_force[i]*n_r[i, :];
+    force_y[i] = -wheel[i].normal_force*mu_y*tanh(k_vy*v_cy[i]); // (3.86), for every contact model with its normal force
+    F_r[i, :] = wheel[i].force_x*t_x[i, :] + force_y[i]*t_y[i, :] + wheel[i].normal_force*n_r[i, :];
     tilt[i] = atan2(-heading_n[i], normal_steer[i]);
     torque_c[i, :] = cross(r_c[i, :], F_r[i, :]);
     tau_c_wheel[i] = lever_c[i, :]*F_r[i, :]; // (3.7)
   end for;
 
-  // ---------------- TerRA per wheel (3.41)-(3.66): the rig's formulation with d (3.67), d_dot (3.68), v_cx (3.83), v_slip (3.84)
+  // ---------------- Contact law per wheel (WheelContact: contact_model[i]), fed with d (3.67), d_dot (3.68),
+  // v_cx (3.83), v_slip (3.84), the inclination (3.54) and the wheel's TerRA states
   for i in 1:6 loop
-    terra_on[i] = noEvent(if contact_model[i] == 1 then 1 else 0);
-    terra_d_eff[i] = d[i] - d_nEff[i]; // (3.41)
-    terra_top[i] = max(d_peak[i], terra_d_eff[i]);
-    terra_F_peak[i] = noEvent(if contact_model[i] == 1 then TerRA.peakForce(terra_top[i], terra_k_s, terra_k_exp) else 0); // (3.44)
-    terra_layer[i] = terra_F_peak[i]/terra_k_el; // (3.47)
-    terra_F_spring[i] = max(terra_k_el*(terra_d_eff[i] - (terra_top[i] - terra_layer[i])), 0); // (3.45), (3.46)
-    terra_contact[i] = noEvent(if terra_F_spring[i] > 0 then 1 else 0);
-    terra_length[i] = noEvent(if contact_model[i] == 1 then TerRA.contactLength(d[i], r_wheel) else 0); // (3.55)
-    terra_d_sls[i] = noEvent(if contact_model[i] == 1 and terra_F_spring[i] > 0 then TerRA.slipSinkageRate(d[i], v_slip[i], terra_k_sls_max, terra_k_sls_0, terra_k_sls_exp) else 0); // (3.51)
     terra_sin_alpha[i] = t_x[i, :]*{R[3, 1], R[3, 2], R[3, 3]}; // (3.54): inclination of t_x against the horizontal
     terra_tan_alpha[i] = noEvent(if contact_model[i] == 1 then terra_sin_alpha[i]/sqrt(1 - terra_sin_alpha[i]^2) else 0);
-    terra_d_out[i] = noEvent(if contact_model[i] == 1 then TerRA.outwardRate(d[i], terra_d_star, terra_length[i], v_cx[i], terra_tan_alpha[i], terra_tan_phi, terra_l_min) else 0); // (3.52)-(3.54)
-    terra_d_out_peak[i] = noEvent(if contact_model[i] == 1 then TerRA.peakShare(d_peak[i], terra_d_eff[i], terra_layer[i])*terra_d_out[i] else 0); // (3.57)
-    terra_d_nEff_rate[i] = terra_d_sls[i] - (terra_d_out[i] - terra_d_out_peak[i])*min(max(d_nEff[i], 0)/terra_d_guard, 1); // (3.56), (3.58)
-    terra_d_eff_rate[i] = d_dot[i] - terra_d_nEff_rate[i]; // (3.42)
-    terra_d_peak_rate[i] = noEvent(if terra_d_eff[i] >= d_peak[i] then max(terra_d_eff_rate[i], 0) + (terra_d_eff[i] - d_peak[i])/terra_T_peak else -terra_d_out_peak[i]); // (3.43), (3.59)
-    terra_F_damp[i] = min(terra_F_spring[i]/terra_F_ramp, 1)*terra_c_damp*max(terra_d_eff_rate[i], 0); // (3.48), set in over terra_F_ramp
-    terra_F_N[i] = max(terra_F_spring[i] + terra_F_damp[i], 0); // (3.49)
-    terra_F_tr[i] = noEvent(if contact_model[i] == 1 then (terra_F_N[i]*terra_tan_phi + terra_coh*b_wheel*terra_length[i])*TerRA.tractionShare(j_m[i], x_m[i], max(terra_length[i], terra_l_min), terra_k_j) else 0); // (3.33), (3.63)
-    terra_F_res_max[i] = noEvent(if contact_model[i] == 1 then TerRA.passiveResistance(d[i], terra_rho, g, terra_K_pass, terra_coh, terra_b_res) else 0); // (3.64)
-    terra_F_res_pi[i] = terra_k_P*(v_cx[i]*terra_F_res_max[i] + terra_k_I*s_res[i]); // (3.65)
-    terra_F_res[i] = min(max(terra_F_res_pi[i], -terra_F_res_max[i]), terra_F_res_max[i]); // (3.66)
-    terra_F_x[i] = noEvent(if contact_model[i] == 1 then terra_F_tr[i]*tanh(v_slip[i]/terra_k_v) - terra_F_res[i] else 0); // (3.66), on the wheel, positive along t_x
-    terra_x_m_target[i] = noEvent(if contact_model[i] == 1 then TerRA.shearPointTarget(v_cx[i], v_slip[i], j_m[i], terra_v_min) else 0); // (3.62)
-    der(d_nEff[i]) = terra_on[i]*terra_d_nEff_rate[i]; // (3.58)
-    der(d_peak[i]) = terra_on[i]*terra_d_peak_rate[i]; // (3.59)
-    der(j_m[i]) = terra_on[i]*terra_contact[i]*v_slip[i]; // (3.61)
-    der(x_m[i]) = terra_on[i]*(terra_x_m_target[i] - x_m[i])/terra_T_xm; // (3.62)
-    der(s_res[i]) = terra_on[i]*(v_cx[i]*terra_F_res_max[i] - (terra_F_res_pi[i] - terra_F_res[i])/(terra_k_P*terra_k_aw)); // (3.65)
-  end for;
-
-  // ---------------- Bekker-Wong per wheel (3.32)-(3.40), as in the rig
-  for i in 1:6 loop
-    bw_i_slip[i] = noEvent(if contact_model[i] == 2 then BekkerWong.slipRatio(v_slip[i], omega[i]*r_wheel, v_cx[i], bw_v_eps) else 0); // (3.38)
-    bw_roll[i] = noEvent(if contact_model[i] == 2 then tanh(omega[i]*r_wheel/bw_v_eps) else 0);
-    bw_travel[i] = noEvent(if contact_model[i] == 2 then tanh(v_cx[i]/bw_v_eps) else 0);
-    bw_F_z[i] = noEvent(if contact_model[i] == 2 then BekkerWong.normalForce(d[i], bw_i_slip[i], bw_roll[i], bw_travel[i], r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0); // (3.35)
-    bw_F_x[i] = noEvent(if contact_model[i] == 2 then BekkerWong.drawbarPull(d[i], bw_i_slip[i], bw_roll[i], bw_travel[i], r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0); // (3.35)
-    bw_M[i] = noEvent(if contact_model[i] == 2 then BekkerWong.shearMoment(d[i], bw_i_slip[i], bw_roll[i], bw_travel[i], r_wheel, b_wheel, bw_k_c, bw_k_phi, bw_n, bw_coh, bw_phi, bw_k_j) else 0);
-    bw_F_N[i] = noEvent(if contact_model[i] == 2 and d[i] > 0 then max(bw_F_z[i] + min(bw_F_z[i]/bw_F_ramp, 1)*bw_d_damp*d_dot[i], 0) else 0);
+    wheel[i].d = 1.0*d[i];
+    wheel[i].d_dot = 1.0*d_dot[i];
+    wheel[i].v_cx = 1.0*v_cx[i];
+    wheel[i].v_slip = 1.0*v_slip[i];
+    wheel[i].omega = 1.0*omega[i];
+    wheel[i].tan_incline = 1.0*terra_tan_alpha[i];
+    wheel[i].d_nEff = 1.0*d_nEff[i];
+    wheel[i].d_peak = 1.0*d_peak[i];
+    wheel[i].j_m = 1.0*j_m[i];
+    wheel[i].x_m = 1.0*x_m[i];
+    wheel[i].s_res = 1.0*s_res[i];
+    der(d_nEff[i]) = 1.0*wheel[i].d_nEff_rate; // (3.58)
+    der(d_peak[i]) = 1.0*wheel[i].d_peak_rate; // (3.59)
+    der(j_m[i]) = 1.0*wheel[i].j_m_rate; // (3.61)
+    der(x_m[i]) = 1.0*wheel[i].x_m_rate; // (3.62)
+    der(s_res[i]) = 1.0*wheel[i].s_res_rate; // (3.65)
   end for;
 
   for j in 1:3 loop
@@ -694,7 +634,7 @@ equation
     drive_wanted[i] = noEvent(if drive_mode == 1 then K_p_drive*(omega_cmd[i] - omega[i]) + K_i_drive*xi_drive[i] else T_drive_cmd[i]);
     drive_torque[i] = RoverActuators.limitedTorque(drive_wanted[i], omega[i], T_drive_max, omega_drive_max);
     der(xi_drive[i]) = noEvent(if drive_mode == 1 and (drive_wanted[i] - drive_torque[i])*(omega_cmd[i] - omega[i]) <= 0 then omega_cmd[i] - omega[i] else 0);
-    I_drive*der(omega[i]) = drive_torque[i] - contact_torque[i]; // (3.27)
+    I_drive*der(omega[i]) = drive_torque[i] - wheel[i].contact_torque; // (3.27)
     steer_wanted[i] = noEvent(if steer_mode == 1 then K_p_steer*(delta_cmd[i] - delta[i]) - K_d_steer*delta_dot[i] else T_steer_cmd[i]);
     steer_torque[i] = RoverActuators.limitedTorque(steer_wanted[i], delta_dot[i], T_steer_max, rate_steer_max);
     scrub_torque[i] = -T_res_max*tanh(k_delta*delta_dot[i]);
@@ -705,10 +645,12 @@ equation
   // ---------------- Outputs
   T_drive = 1.0*drive_torque;
   T_steer = 1.0*steer_torque;
-  F_c_x = 1.0*force_x;
   F_c_y = 1.0*force_y;
-  F_c_N = 1.0*normal_force;
   for i in 1:6 loop
+    F_c_x[i] = 1.0*wheel[i].force_x;
+    F_c_N[i] = 1.0*wheel[i].normal_force;
+    sinkage_eff[i] = 1.0*wheel[i].effective_sinkage;
+    sinkage_nEff[i] = 1.0*wheel[i].slip_sinkage;
     F_s_x[i] = 1.0*force_s[i, 1];
     F_s_y[i] = 1.0*force_s[i, 2];
     F_s_z[i] = 1.0*force_s[i, 3];
@@ -717,6 +659,4 @@ equation
   sinkage = 1.0*d;
   slip_velocity = 1.0*v_slip;
   terrain_height = 1.0*z_g;
-  sinkage_eff = 1.0*effective_sinkage;
-  sinkage_nEff = 1.0*slip_sinkage;
 end RoverPlant;
