@@ -371,10 +371,6 @@ model RoverPlant
   Real heading_r[6, 3](each unit="1") "Wheel heading x_ci in rover axes: Q_j*(cos delta, sin delta, 0)";
   Real v_c[6, 3](each unit="m/s") "Contact point velocity rv_{c_i|0} in rover axes (3.4)";
   Real p_c0[6, 3](each unit="m") "Contact point in the inertial frame";
-  Real kink_s[6](each unit="m") "Distance of the contact point past the first kink line";
-  Real kink2_s[6](each unit="m") "Distance of the contact point past the second kink line";
-  Real kink_decay[6](each unit="1") "exp(-2|kink_s|/kink_width) (0 on flat terrain and beyond 20 kink widths)";
-  Real kink2_decay[6](each unit="1") "exp(-2|kink2_s|/kink_width) (0 without a second kink and beyond 20 kink widths)";
   Real z_g[6](each unit="m") "Terrain height under the contact point";
   Real grad_x[6](each unit="1") "Terrain slope dz_g/dx at the contact point";
   Real grad_y[6](each unit="1") "Terrain slope dz_g/dy at the contact point";
@@ -498,23 +494,11 @@ equation
     p_c0[i, :] = r_0 + R*r_c[i, :];
   end for;
 
-  // ---------------- Terrain under the contact points: rounded kinks in x plus seeded sinusoids
-  // The kinks are Terrain.height/Terrain.slope with alpha_0 = 0, written with the one
-  // exponential e = exp(-2|s|/w) that ramp and step share: smoothRamp(s) = (s + |s| + w*log(1 + e))/2,
-  // smoothStep(s/w) = 1/(1 + e) for s >= 0 and e/(1 + e) below (saves 10 of 12 libm calls per wheel);
-  // beyond 20 transition lengths e < 5e-18 is 0 to double precision and is not evaluated.
+  // ---------------- Terrain under the contact points: rounded kinks in x (Terrain, level before the first) plus seeded sinusoids
   for i in 1:6 loop
-    kink_s[i] = p_c0[i, 1] - kink_position;
-    kink2_s[i] = p_c0[i, 1] - kink2_position;
-    kink_decay[i] = noEvent(if terrain >= 1 and abs(kink_s[i]) < 20*kink_width then exp(-2*abs(kink_s[i])/kink_width) else 0);
-    kink2_decay[i] = noEvent(if terrain >= 1 and abs(kink2_jump) > 0 and abs(kink2_s[i]) < 20*kink_width then exp(-2*abs(kink2_s[i])/kink_width) else 0);
-  end for;
-  for i in 1:6 loop
-    z_g[i] = noEvent(if terrain >= 1 then kink_tan*0.5*(kink_s[i] + abs(kink_s[i]) + (if kink_decay[i] > 0 then kink_width*log(1 + kink_decay[i]) else 0)) else 0)
-      + noEvent(if terrain >= 1 and abs(kink2_jump) > 0 then kink2_jump*0.5*(kink2_s[i] + abs(kink2_s[i]) + (if kink2_decay[i] > 0 then kink_width*log(1 + kink2_decay[i]) else 0)) else 0)
+    z_g[i] = noEvent(if terrain >= 1 then Terrain.height(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
       + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*sin(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0);
-    grad_x[i] = noEvent(if terrain >= 1 then kink_tan*(if kink_s[i] >= 0 then 1/(1 + kink_decay[i]) else kink_decay[i]/(1 + kink_decay[i])) else 0)
-      + noEvent(if terrain >= 1 and abs(kink2_jump) > 0 then kink2_jump*(if kink2_s[i] >= 0 then 1/(1 + kink2_decay[i]) else kink2_decay[i]/(1 + kink2_decay[i])) else 0)
+    grad_x[i] = noEvent(if terrain >= 1 then Terrain.slope(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
       + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_kx[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0);
     grad_y[i] = noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_ky[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0);
   end for;

@@ -155,7 +155,7 @@ model SingleWheelRig
   parameter Real x_start(unit="m") = 0 "Initial horizontal wheel centre position";
   parameter Real vx_start(unit="m/s") = 0 "Initial horizontal velocity";
   parameter Real omega_start(unit="rad/s") = 0 "Initial wheel rate";
-  parameter Real z_start(unit="m") = Terrain.height(x_start, alpha_0, alpha_1, alpha_2, x_kink1, x_kink2, w_kink) + r_wheel - (if contact_model == 0 then m_load*g/k_s else -h_drop)
+  parameter Real z_start(unit="m") = Terrain.height(x_start, tan(alpha_0), tan(alpha_1) - tan(alpha_0), x_kink1, tan(alpha_2) - tan(alpha_1), x_kink2, w_kink) + r_wheel - (if contact_model == 0 then m_load*g/k_s else -h_drop)
     "Initial wheel centre height: synthesis model vertical penetration m_load*g/k_s below the rim-on-ground height (exact on flat ground); soil models h_drop above it";
 
   input Real T_cmd(unit="N.m", start=0) "Drive torque command (drive_mode = 0)";
@@ -207,8 +207,8 @@ model SingleWheelRig
 
 equation
   // Terrain under the wheel centre
-  ground_slope = RigKinematics.slope(x, tan_alpha_0, tan_alpha_1, tan_alpha_2, x_kink1, x_kink2, w_kink);
-  ground_height = RigKinematics.height(x, tan_alpha_0, tan_alpha_1, tan_alpha_2, x_kink1, x_kink2, w_kink);
+  ground_slope = Terrain.slope(x, tan_alpha_0, tan_alpha_1 - tan_alpha_0, x_kink1, tan_alpha_2 - tan_alpha_1, x_kink2, w_kink);
+  ground_height = Terrain.height(x, tan_alpha_0, tan_alpha_1 - tan_alpha_0, x_kink1, tan_alpha_2 - tan_alpha_1, x_kink2, w_kink);
   ground_angle = atan(ground_slope);
   cos_beta = 1/sqrt(1 + ground_slope*ground_slope);
   sin_beta = ground_slope*cos_beta;

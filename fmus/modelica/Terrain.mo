@@ -1,62 +1,83 @@
 package Terrain
-  "2-D ground height profile z_g(x) with up to two rounded slope kinks (x forward, z up)"
+  "Ground profile z_g(x) with up to two rounded slope kinks (x forward, z up), used by SingleWheelRig and RoverPlant, and the seeds of the rover's unevenness"
 
-  function smoothStep
-    "Smooth unit step sigma(u) = (1 + tanh(u))/2, from 0 (u << 0) to 1 (u >> 0)"
-    input Real u(unit="1") "Normalised coordinate";
-    output Real sigma(unit="1") "Step value in (0, 1)";
-  algorithm
-    sigma := 0.5*(1 + tanh(u));
-  end smoothStep;
+  /* z_g(x) = tan_0*x + jump_1*L(x - x_1) + jump_2*L(x - x_2), where jump_k is
+     the change of the slope tangent at kink k and L(s) the antiderivative of
+     the smooth step sigma(s/w) = (1 + tanh(s/w))/2 with L(-inf) = 0, a ramp
+     max(0, s) rounded over w: L(s) = (s + w*log(cosh(s/w)) + w*log(2))/2.
+     Both are written with the one exponential e = exp(-2|s|/w):
+     L(s) = (s + |s| + w*log(1 + e))/2, sigma = 1/(1 + e) for s >= 0 and
+     e/(1 + e) below (no overflow, one libm call each); beyond 20 transition
+     lengths e < 5e-18 is 0 to double precision and is not evaluated. A kink
+     with jump_k = 0 is not evaluated. */
 
-  function logCosh
-    "log(cosh(u)) without overflow: |u| + log(1 + exp(-2|u|)) - log(2)"
-    input Real u(unit="1") "Argument";
-    output Real value(unit="1") "log(cosh(u))";
-  algorithm
-    value := abs(u) + log(1 + exp(-2*abs(u))) - log(2);
-  end logCosh;
+  /* Function inputs and outputs are named unlike the variables of the models
+     that call them (a rumoca 0.9.13 rule, README "Modelling rules"). */
 
-  function smoothRamp
-    "Antiderivative L(s) of smoothStep(s/w) with L(-inf) = 0: a ramp max(0, s) rounded over w"
-    input Real s(unit="m") "Distance past the kink";
-    input Real w_kink(unit="m") "Transition length of the rounding";
-    output Real ramp(unit="m") "L(s) = (s + w*logCosh(s/w) + w*log(2))/2";
+  function kinkDecay
+    "e = exp(-2|s|/w) within 20 transition lengths of the kink, else 0"
+    input Units.Length dist "Distance s past the kink";
+    input Units.Length wk "Transition length w of the rounding";
+    output Units.Ratio decay "exp(-2|s|/w), 0 beyond 20 w";
   algorithm
-    ramp := 0.5*(s + w_kink*logCosh(s/w_kink) + w_kink*log(2));
-  end smoothRamp;
+    decay := noEvent(if abs(dist) < 20*wk then exp(-2*abs(dist)/wk) else 0);
+  end kinkDecay;
 
-  function slope
-    "Ground slope dz_g/dx = tan(a0) + (tan(a1) - tan(a0))*sigma((x - xk1)/w) + (tan(a2) - tan(a1))*sigma((x - xk2)/w)"
-    input Real x(unit="m") "Horizontal position";
-    input Real alpha_0(unit="rad") "Slope angle before kink 1";
-    input Real alpha_1(unit="rad") "Slope angle between kink 1 and kink 2";
-    input Real alpha_2(unit="rad") "Slope angle after kink 2";
-    input Real x_kink1(unit="m") "Position of kink 1";
-    input Real x_kink2(unit="m") "Position of kink 2";
-    input Real w_kink(unit="m") "Transition length of each kink";
-    output Real ground_slope(unit="1") "Slope dz_g/dx at x";
+  function kinkRamp
+    "Rounded ramp L(s) = (s + |s| + w*log(1 + e))/2: max(0, s) rounded over w"
+    input Units.Length dist "Distance s past the kink";
+    input Units.Length wk "Transition length w of the rounding";
+    output Units.Length ramp "L(s)";
+  protected
+    Units.Ratio decay "exp(-2|s|/w)";
   algorithm
-    ground_slope := tan(alpha_0)
-      + (tan(alpha_1) - tan(alpha_0))*smoothStep((x - x_kink1)/w_kink)
-      + (tan(alpha_2) - tan(alpha_1))*smoothStep((x - x_kink2)/w_kink);
-  end slope;
+    decay := kinkDecay(dist, wk);
+    ramp := 0.5*(dist + abs(dist) + noEvent(if decay > 0 then wk*log(1 + decay) else 0));
+  end kinkRamp;
+
+  function kinkStep
+    "Smooth unit step sigma(s/w) = (1 + tanh(s/w))/2 = 1/(1 + e) for s >= 0, e/(1 + e) below"
+    input Units.Length dist "Distance s past the kink";
+    input Units.Length wk "Transition length w of the rounding";
+    output Units.Ratio step "sigma(s/w), in (0, 1)";
+  protected
+    Units.Ratio decay "exp(-2|s|/w)";
+  algorithm
+    decay := kinkDecay(dist, wk);
+    step := noEvent(if dist >= 0 then 1/(1 + decay) else decay/(1 + decay));
+  end kinkStep;
 
   function height
-    "Ground height z_g(x) = tan(a0)*x + (tan(a1) - tan(a0))*L(x - xk1) + (tan(a2) - tan(a1))*L(x - xk2)"
-    input Real x(unit="m") "Horizontal position";
-    input Real alpha_0(unit="rad") "Slope angle before kink 1";
-    input Real alpha_1(unit="rad") "Slope angle between kink 1 and kink 2";
-    input Real alpha_2(unit="rad") "Slope angle after kink 2";
-    input Real x_kink1(unit="m") "Position of kink 1";
-    input Real x_kink2(unit="m") "Position of kink 2";
-    input Real w_kink(unit="m") "Transition length of each kink";
-    output Real z_ground(unit="m") "Ground height at x";
+    "Ground height z_g(x) = tan_0*x + jump_1*L(x - x_1) + jump_2*L(x - x_2)"
+    input Units.Length xp "Horizontal position x";
+    input Units.Ratio t0 "Slope tangent tan_0 before kink 1";
+    input Units.Ratio j1 "Change jump_1 of the slope tangent at kink 1";
+    input Units.Length xk1 "Position x_1 of kink 1";
+    input Units.Ratio j2 "Change jump_2 of the slope tangent at kink 2";
+    input Units.Length xk2 "Position x_2 of kink 2";
+    input Units.Length wk "Transition length w of each kink";
+    output Units.Length zg "Ground height at x";
   algorithm
-    z_ground := tan(alpha_0)*x
-      + (tan(alpha_1) - tan(alpha_0))*smoothRamp(x - x_kink1, w_kink)
-      + (tan(alpha_2) - tan(alpha_1))*smoothRamp(x - x_kink2, w_kink);
+    zg := t0*xp
+      + noEvent(if abs(j1) > 0 then j1*kinkRamp(xp - xk1, wk) else 0)
+      + noEvent(if abs(j2) > 0 then j2*kinkRamp(xp - xk2, wk) else 0);
   end height;
+
+  function slope
+    "Ground slope dz_g/dx = tan_0 + jump_1*sigma((x - x_1)/w) + jump_2*sigma((x - x_2)/w)"
+    input Units.Length xp "Horizontal position x";
+    input Units.Ratio t0 "Slope tangent tan_0 before kink 1";
+    input Units.Ratio j1 "Change jump_1 of the slope tangent at kink 1";
+    input Units.Length xk1 "Position x_1 of kink 1";
+    input Units.Ratio j2 "Change jump_2 of the slope tangent at kink 2";
+    input Units.Length xk2 "Position x_2 of kink 2";
+    input Units.Length wk "Transition length w of each kink";
+    output Units.Ratio dzdx "Slope dz_g/dx at x";
+  algorithm
+    dzdx := t0
+      + noEvent(if abs(j1) > 0 then j1*kinkStep(xp - xk1, wk) else 0)
+      + noEvent(if abs(j2) > 0 then j2*kinkStep(xp - xk2, wk) else 0);
+  end slope;
 
   function seededUniform
     "Deterministic pseudo-random number in [0, 1) from a seed and an index: frac(43758.5453*sin(12.9898*seed + 78.233*index)); the seeds of the terrain unevenness"
