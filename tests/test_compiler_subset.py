@@ -615,7 +615,10 @@ def test_component_array_with_modifiers_vs_scipy(fmu, parameters):
     ``SubsetContactLaw single(k = 2*k, damping = damping, law = 1)``: four masses on the
     laws, vs DOP853 over 5 s; tolerance 1e-8 (softSpring is C1, see section 7).
 
-    The top-level parameters set before initialization must reach every element
+    k and damping are declared once, in ``partial model SubsetLawParameters``,
+    which both the law and the model extend (the model with ``damping = 0.5``):
+    the inherited names are the model's own parameters. The top-level
+    parameters set before initialization must reach every element
     through the modifiers (binding unfold and dependents through a component),
     ``law = law`` must give element i the value law[i], the component's derived
     binding k_stiff = 1.5*k must follow, and the outputs F (copies of the

@@ -16,6 +16,7 @@ model WheelContact
      over bw_F_ramp, and the drive axis feels the shear moment (sigma is
      radial) instead of r_wheel*F_x. */
 
+  extends SoilParameters;
   parameter Integer contact_model(min = 0, max = 2) = 0 "Contact law: 0 = synthesis model (3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40)";
   parameter Units.Length r_wheel = 0.125 "Wheel radius";
   parameter Units.Mass m_wheel = 16.67 "Mass the wheel carries (a sixth of the rover): TerRA's d* (3.52) and damping (3.48)";
@@ -28,44 +29,11 @@ model WheelContact
   parameter Units.Ratio mu_x = 0.531709431661479 "Longitudinal friction coefficient tan(phi_SS) (3.78), (3.85): tan(28 deg)";
   parameter Units.InverseVelocity k_vx = 10 "Slip-velocity scaling of the longitudinal tanh (3.85)";
 
-  // TerRA (3.41)-(3.66)
-  parameter Real terra_k_s = 58394 "Virgin-curve coefficient k_s (3.44) [N/m^k_exp]";
-  parameter Units.Ratio terra_k_exp = 1.6 "Virgin-curve exponent k_exp (3.44)";
-  parameter Units.TranslationalSpringConstant terra_k_el = 2e5 "Elastic-layer stiffness k_el (3.45), (3.47)";
-  parameter Units.Ratio terra_k_d = 0.2 "Damping ratio k_d of (3.48) (applied to 2*sqrt(k_s*m_wheel), k_s in its own units)";
-  parameter Units.Angle terra_phi = 0.488692190558412 "Internal friction angle phi (28 deg): tau_max (3.33), (3.54), (3.64)";
-  parameter Units.Pressure terra_coh = 0 "Cohesion c (3.33), (3.64)";
-  parameter Units.Density terra_rho = 1500 "Soil density rho (3.64)";
-  parameter Units.Length terra_k_j = 0.04 "Shear deformation modulus k_j (3.63)";
-  parameter Units.Time terra_T_xm = 1 "Time constant T of the shear-point filter (3.62)";
-  parameter Units.Velocity terra_k_v = 0.005 "Slip-velocity stretch k_v of the traction tanh (3.66)";
-  parameter Units.Ratio terra_k_sls_max = 0.15 "Maximum slip-sinkage coefficient k_sls,max (3.51)";
-  parameter Units.Length terra_k_sls_0 = 0.08 "Total sinkage k_sls,0 at which slip-sinkage stops (3.51)";
-  parameter Units.Ratio terra_k_sls_exp = 1 "Slip-sinkage exponent k_sls,exp (3.51)";
-  parameter Units.Length terra_b_res = 1 "Width of the passive earth pressure (3.64)";
-  parameter Units.InverseVelocity terra_k_P = 20 "Resistance PI proportional gain k_P (3.65)";
-  parameter Units.RateConstant terra_k_I = 10 "Resistance PI integral gain k_I (3.65)";
-  parameter Units.Ratio terra_k_aw = 1 "Resistance PI anti-windup gain k_aw (3.65)";
-  parameter Units.Time terra_T_peak = 0.005 "Regularization: time constant pulling d_peak onto d_eff on the virgin curve";
-  parameter Units.Length terra_d_guard = 1e-4 "Regularization: d_nEff below which the outward rate (3.58) fades out";
-  parameter Units.Velocity terra_v_min = 1e-4 "Regularization: floor of |v_sl| in the shear-point target (3.62)";
-  parameter Units.Length terra_l_min = 1e-3 "Regularization: floor of the contact length in divisions (3.53), (3.63)";
-  parameter Units.Force terra_F_ramp = 10 "Regularization: spring force over which the damping (3.48) sets in at touchdown";
+  // TerRA (3.41)-(3.66): the soil parameters terra_*, bw_* of SoilParameters, and these derived ones
   parameter Units.Length terra_d_star = (m_wheel*g/terra_k_s)^(1/terra_k_exp) "Minimum sinkage d* (3.52) under m_wheel, derived";
   parameter Units.Ratio terra_tan_phi = tan(terra_phi) "tan(phi), derived";
   parameter Units.Ratio terra_K_pass = tan(0.785398163397448 + 0.5*terra_phi) "tan(pi/4 + phi/2) of (3.64), derived";
   parameter Units.TranslationalDampingConstant terra_c_damp = terra_k_d*2*sqrt(terra_k_s*m_wheel) "Damping coefficient k_d*2*sqrt(k_s*m) of (3.48) with m = m_wheel, derived";
-
-  // Bekker-Wong (3.32)-(3.40)
-  parameter Units.Ratio bw_n = 1.1 "Bekker sinkage exponent n (3.32)";
-  parameter Real bw_k_c = 990 "Bekker cohesive modulus k_c (3.32) [N/m^(n+1)]";
-  parameter Real bw_k_phi = 1528430 "Bekker frictional modulus k_phi (3.32) [N/m^(n+2)]";
-  parameter Units.Pressure bw_coh = 1040 "Cohesion c (3.33)";
-  parameter Units.Angle bw_phi = 0.488692190558412 "Angle of internal friction phi (3.33)";
-  parameter Units.Length bw_k_j = 0.025 "Shear deformation modulus k_j (3.34)";
-  parameter Units.TranslationalDampingConstant bw_d_damp = 800 "Vertical damper in the normal force";
-  parameter Units.Velocity bw_v_eps = 0.005 "Regularization speed of slip, rolling and compaction direction";
-  parameter Units.Force bw_F_ramp = 10 "Normal force of (3.35) over which the damper sets in at touchdown";
 
   // Kinematics and TerRA states, defined by the model that uses the contact
   Units.Length d "Sinkage along the ground normal (3.67)";

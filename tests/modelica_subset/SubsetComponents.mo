@@ -1,8 +1,13 @@
-model SubsetContactLaw
-  "One contact law of three, chosen by an Integer parameter: a component with parameters set by modifiers, a derived binding, a function call and variables defined from outside"
-  parameter Integer law(min = 0, max = 2) = 0 "Law: 0 = spring-damper, 1 = stiffened spring k_stiff*d + damping*d_dot, 2 = softSpring(d, scale)*k*scale";
+partial model SubsetLawParameters
+  "Parameters shared by the law and the model that uses it (extends: the same declarations, once)"
   parameter SubsetUnits.TranslationalSpringConstant k = 100 "Stiffness";
   parameter SubsetUnits.TranslationalDampingConstant damping = 1 "Damping";
+end SubsetLawParameters;
+
+model SubsetContactLaw
+  "One contact law of three, chosen by an Integer parameter: a component with parameters set by modifiers, inherited parameters, a derived binding, a function call and variables defined from outside"
+  extends SubsetLawParameters;
+  parameter Integer law(min = 0, max = 2) = 0 "Law: 0 = spring-damper, 1 = stiffened spring k_stiff*d + damping*d_dot, 2 = softSpring(d, scale)*k*scale";
   parameter SubsetUnits.Length scale = 0.1 "Deflection where the soft spring of law 2 turns linear";
   parameter SubsetUnits.TranslationalSpringConstant k_stiff = 1.5*k "Stiffness of law 1, derived from k";
   SubsetUnits.Length d "Deflection (its equation is in the model that uses the law)";
@@ -15,9 +20,8 @@ equation
 end SubsetContactLaw;
 
 model SubsetComponents
-  "Three masses on contact laws: a component array with per-element and each modifiers that pass top-level parameters down, and one scalar component"
-  parameter SubsetUnits.TranslationalSpringConstant k = 100 "Stiffness of every law (passed down by modifier)";
-  parameter SubsetUnits.TranslationalDampingConstant damping = 0.5 "Damping of every law";
+  "Four masses on contact laws: a component array with per-element and each modifiers that pass top-level parameters down, one scalar component, and the parameters k, damping inherited with a modifier"
+  extends SubsetLawParameters(damping = 0.5);
   parameter Integer law[3](each min = 0, each max = 2) = {0, 1, 2} "Law of each array element";
   parameter SubsetUnits.Mass m = 1 "Mass on each law";
   SubsetContactLaw contact[3](each k = k, each damping = damping, law = law) "Array of components";
