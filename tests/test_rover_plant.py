@@ -417,9 +417,8 @@ def test_steering_angle_servo_step_settles(rover_plant_fmu):
 
 # ---------------------------------------------------------------- interface for further contact models
 @pytest.mark.parametrize("value", [3, -1, 0.5])
-def test_a_contact_model_other_than_0_1_2_fails_the_first_step(rover_plant_fmu, value):
+def test_a_contact_model_other_than_0_1_2_fails_initialization(rover_plant_fmu, value):
     """contact_model is per wheel; 0 (synthesis), 1 (TerRA) and 2 (Bekker-Wong) exist
-    (tests/test_rover_soil.py), anything else is refused."""
-    with FmuPlant(rover_plant_fmu, STEP, {"contact_model[4]": value}) as plant:
-        with pytest.raises(PlantError):
-            plant.step(0)
+    (tests/test_rover_soil.py), anything else is refused at initialization."""
+    with pytest.raises(PlantError, match=rf"contact_model\[4\] = {value:g}: "):
+        FmuPlant(rover_plant_fmu, STEP, {"contact_model[4]": value})
