@@ -6,7 +6,10 @@ needs these workarounds (each module's docstring has the details):
 ``compile``, ``worker``
     rumoca runs in a child process, since some constructs crash it; its
     diagnostics (positions in one combined source text, semantic errors without
-    a position) are mapped back to file and line.
+    a position) are mapped back to file and line. rumoca writes every variable
+    as a Real in modelDescription.xml; the Integer and Boolean declarations are
+    read from its flattened model (the runtime checks that an Integer
+    parameter is set to a whole number).
 ``binding_unfold``
     rumoca folds parameter-dependent bindings and start values (``k2 = 2*k``)
     to the literal of their default, so they would not follow ``k``; the
@@ -24,7 +27,8 @@ needs these workarounds (each module's docstring has the details):
     longer matches) and the entry points the runtime renames and replaces.
 ``model_description``
     repairs rumoca's ``modelDescription.xml`` into one that passes fmpy's
-    validator and states the FMU as built (Co-Simulation only, guid, ranges).
+    validator and states the FMU as built (Co-Simulation only, guid, starts,
+    ``min``/``max`` as plain numbers, causalities, model structure, units).
 
 The rest of ``fmus`` (sources, staging, zip, validation, the runtime C) is
 the generic build.
