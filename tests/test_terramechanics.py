@@ -25,8 +25,8 @@ BEKKER = rig_parameters(2)
 SOIL = tr.TerraParameters()
 D_STAR = (16.67 * 9.81 / SOIL.k_s) ** (1 / SOIL.k_exp)   # m, minimum sinkage (3.52), 25.4 mm
 SIGNALS = ("x", "vx", "omega", "v_sl", "sinkage", "sinkage_eff", "sinkage_nEff", "beta",
-           "d_peak", "wheel.terra_layer", "tangential_speed", "F_N", "penetration", "terra_F_tr",
-           "terra_F_res")
+           "d_peak", "wheel.terra_layer", "tangential_speed", "F_N", "penetration", "wheel.terra_F_tr",
+           "wheel.terra_F_res")
 
 
 def rig_inputs(omega_cmd: float = 0.5, F_resist: float = 10.0, t_drive: float = 2.0):
@@ -205,14 +205,14 @@ def test_the_drop_holds_the_wheel_until_its_traction_surplus_reaches_3_64(figure
     t = figure_39["time"]
     K = np.tan(np.pi / 4 + np.radians(28.0) / 2)
     passive = 0.5 * 1500.0 * 9.81 * figure_39["penetration"] ** 2 * K ** 2
-    surplus = figure_39["terra_F_tr"] - 10.0
+    surplus = figure_39["wheel.terra_F_tr"] - 10.0
     driving = t >= 2.0
     t_b = t[driving][np.argmax(surplus[driving] >= passive[driving])]
     assert 2.0 < t_b < 3.0
     held = driving & (t < t_b)
-    assert np.all(np.abs(figure_39["terra_F_res"][held]) < passive[held])
+    assert np.all(np.abs(figure_39["wheel.terra_F_res"][held]) < passive[held])
     after = (t >= t_b) & (t < t_b + 0.2)
-    assert np.max(figure_39["terra_F_res"][after] / passive[after]) > 1 - 1e-9, "saturated"
+    assert np.max(figure_39["wheel.terra_F_res"][after] / passive[after]) > 1 - 1e-9, "saturated"
     assert at(figure_39, t_b + 0.2, "tangential_speed") > 2 * at(figure_39, t_b, "tangential_speed")
     assert slip(figure_39)[3000] < 20
 
@@ -350,21 +350,21 @@ def test_terra_stall_on_20_deg_meets_full_shear_traction_and_the_passive_resista
       (static balance along the slope to m |v_x'|/cos(beta), the carriage sinking at 0.1 mm/s^2;
       twice that for the finite-difference v_x'), is below F_res,max (3.64)."""
     values = {**TERRA, "alpha_0": np.deg2rad(20.0), "x_kink1": 1e3, "x_kink2": 2e3}
-    names = ("vx", "v_sl", "F_N", "F_x", "beta", "penetration", "terra_F_tr", "terra_F_res",
-             "terra_F_res_max", "j_m", "x_m", "terra_length", "tangential_speed")
+    names = ("vx", "v_sl", "F_N", "F_x", "beta", "penetration", "wheel.terra_F_tr", "wheel.terra_F_res",
+             "wheel.terra_F_res_max", "j_m", "x_m", "wheel.terra_length", "tangential_speed")
     run = run_fmu(single_wheel_rig_fmu, values, 8.0, inputs=rig_inputs(0.5, 10.0, 2.0), names=names)
     window = run["time"] >= 7.0
     w = {n: run[n][window] for n in names}
     assert np.max(np.abs(w["tangential_speed"])) < 1e-4 and np.min(w["v_sl"]) > 0.06, "stalled, spinning"
     tan_phi = np.tan(np.radians(28.0))                      # phi = 28 deg, c = 0 (loose dry sand)
     full_shear = w["F_N"] * tan_phi
-    bound = np.exp(-np.abs(w["j_m"]) / 0.04) + w["x_m"] / w["terra_length"] + 1e-10
-    assert np.all(np.abs(w["terra_F_tr"] / full_shear - 1) <= bound)
+    bound = np.exp(-np.abs(w["j_m"]) / 0.04) + w["x_m"] / w["wheel.terra_length"] + 1e-10
+    assert np.all(np.abs(w["wheel.terra_F_tr"] / full_shear - 1) <= bound)
     assert np.max(bound) < 2e-3, "the limit is reached (within 0.2 %)"
     K = np.tan(np.pi / 4 + np.radians(28.0) / 2)
     passive = 1.0 * 0.5 * 1500.0 * 9.81 * w["penetration"] ** 2 * K ** 2
-    assert np.allclose(w["terra_F_res_max"], passive, rtol=1e-12, atol=0)
-    holding = w["terra_F_tr"] - (w["F_N"] * np.sin(w["beta"]) + 10.0) / np.cos(w["beta"])
+    assert np.allclose(w["wheel.terra_F_res_max"], passive, rtol=1e-12, atol=0)
+    holding = w["wheel.terra_F_tr"] - (w["F_N"] * np.sin(w["beta"]) + 10.0) / np.cos(w["beta"])
     accel = np.abs(np.gradient(run["vx"], STEP)[window])
-    assert np.all(np.abs(w["terra_F_res"] - holding) <= 2 * 16.67 * accel / np.cos(w["beta"]) + 1e-9)
-    assert np.all((0 < holding) & (holding < w["terra_F_res_max"]))
+    assert np.all(np.abs(w["wheel.terra_F_res"] - holding) <= 2 * 16.67 * accel / np.cos(w["beta"]) + 1e-9)
+    assert np.all((0 < holding) & (holding < w["wheel.terra_F_res_max"]))
