@@ -157,6 +157,7 @@ def test_without_integrator_the_output_error_is_first_order():
     assert np.max(np.abs(errors - analytic)) < 1e-9
 
 
+@pytest.mark.slow
 def test_with_integrator_the_error_is_the_second_order_system():
     """Default gains, spring-damper normal forces (3.69) (stable internal dynamics, (4.37)):
     [int e, e]' = [[0, 1], [-kI, -k0]] [int e, e] per channel, solved with expm (analytic);
@@ -220,6 +221,7 @@ def constant_reference(t):
     return np.array([0.03, -0.01, 0.02]), np.zeros(3)
 
 
+@pytest.mark.slow
 def test_integrator_removes_a_constant_force_disturbance():
     """Unknown constant [20 N, -15 N, 0.8 N m] on the rover, 1 kHz, 6 s. Without integrator the
     error settles at V_r d / k0 (analytic; a held constant input has the continuous steady state,
@@ -253,6 +255,7 @@ def test_anti_windup_holds_the_integrator_per_channel():
     assert not np.any(c.integral)
 
 
+@pytest.mark.slow
 def test_anti_windup_limits_the_overshoot_after_saturation():
     """Forward-speed step 0.05 m/s with the achieved F_x saturated at 3 N (v_x ramps at 0.03 m/s^2),
     delta = desired - saturated command of the last period, 6 s at 1 kHz. Without anti-windup

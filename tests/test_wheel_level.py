@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from controller import wheel_ground_model as m
@@ -106,6 +107,7 @@ def run_discrete(dt, duration=1.5, substeps=4):
     return np.array(errors), analytic_error(times, e0, ed0), times, e0
 
 
+@pytest.mark.slow
 def test_discrete_controller_tracks_with_the_linear_error_dynamics():
     """At 1 kHz the sampled loop deviates from the continuous error dynamics by O(dt): within
     3 % of the largest initial error (measured 1.1 %, 0.17 N of 15 N), halving dt halves the
