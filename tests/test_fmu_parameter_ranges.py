@@ -1,6 +1,6 @@
 """A parameter outside its declared range fails at initialization, in any FMI master.
 
-Driven through fmpy's plain ``FMU2Slave`` (not ``cosim.plant``): instantiate,
+Driven through fmpy's plain ``FMU2Slave`` (not ``cosim.core.plant``): instantiate,
 set the parameter, enter and exit initialization mode. A value below ``min``,
 above ``max``, or not a whole number for an Integer parameter must make
 ``fmi2ExitInitializationMode`` return fmi2Error and log, through the FMI
