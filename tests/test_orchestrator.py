@@ -194,9 +194,9 @@ def test_ctrl_c_flushes_and_exits_130(tmp_path):
                                 "--stop-time", "600", "--out", str(out)], cwd=REPO,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not _running(out):
+    while time.monotonic() < deadline and not _session_open(out):
         time.sleep(0.2)
-    time.sleep(1.5)
+    time.sleep(1.5)              # the loop is running: rows to keep
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=30)
     assert process.returncode == 130, stderr
@@ -206,11 +206,30 @@ def test_ctrl_c_flushes_and_exits_130(tmp_path):
     assert rows == record["last_tick"] + 1 > 0
 
 
-def _running(out: Path) -> bool:
+def _session_open(out: Path) -> bool:
+    """run.json says the run is going and the controller session is open (frame sizes known)."""
     try:
-        return json.loads((out / "run.json").read_text())["status"] == "running"
+        record = json.loads((out / "run.json").read_text())
     except (OSError, ValueError):
         return False
+    return record["status"] == "running" and "frame_bytes" in record
+
+
+def test_ctrl_c_before_the_session_opens_is_recorded(tmp_path, single_wheel_rig_fmu, monkeypatch):
+    """An interrupt while the controller session opens: run.json says aborted/interrupted, exit
+    130, and no controller process is left behind."""
+    from cosim.core import lockstep, orchestrator
+    spawned = []
+
+    def interrupted_handshake(self, *args, **kwargs):
+        spawned.append(args[2].process)
+        raise KeyboardInterrupt
+    monkeypatch.setattr(lockstep.Lockstep, "__init__", interrupted_handshake)
+    scenario = load_scenario(RIG, ["duration=0.1"])
+    outcome = orchestrator.run_scenario(scenario, single_wheel_rig_fmu, tmp_path / "i", transport="zmq")
+    assert (outcome.status, outcome.reason, outcome.exit_code) == ("aborted", "interrupted", 130)
+    assert json.loads((tmp_path / "i" / "run.json").read_text())["reason"] == "interrupted"
+    assert spawned[0].poll() is not None, "the controller process was stopped"
 
 
 def test_realtime_paces_to_the_wall_clock(tmp_path, single_wheel_rig_fmu):

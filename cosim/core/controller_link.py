@@ -33,7 +33,11 @@ class ControllerLink:
                 [sys.executable, "-m", "cosim.cli", "controller", "serve",
                  "--controller", controller, "--endpoint", self.endpoint],
                 stdin=subprocess.DEVNULL)
-        self.channel = bus.connect(self.endpoint)
+        try:
+            self.channel = bus.connect(self.endpoint)
+        except BaseException:        # also Ctrl-C: no controller process is left behind
+            self._stop_process()
+            raise
 
     def failure(self) -> str:
         """Why the controller may have stopped answering (for abort messages)."""
@@ -51,6 +55,9 @@ class ControllerLink:
         by itself; after an aborted one it is stopped.
         """
         self.channel.close()
+        self._stop_process(grace_s)
+
+    def _stop_process(self, grace_s: float = 2.0) -> None:
         if self.process is None:
             return
         for stop in (None, self.process.terminate, self.process.kill):

@@ -70,14 +70,19 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         try:
             link = ControllerLink(transport, scenario.controller.name, attach, scenario.bus.udp_poll)
             loop = Lockstep(scenario, plant, link)
-        except (handshake.HandshakeError, TransportError) as err:
-            record.update(status="aborted", reason=f"session not opened: {err}")
+        except (KeyboardInterrupt, handshake.HandshakeError, TransportError) as err:
+            interrupted = isinstance(err, KeyboardInterrupt)
+            record.update(status="aborted", reason="interrupted" if interrupted
+                          else f"session not opened: {err}")
             write_run_json(out_dir, record)
             if link is not None:
                 link.close()
+            if interrupted:
+                return RunOutcome(out_dir, "aborted", "interrupted", -1, 130)
             raise
         record["frame_bytes"] = {"sensor": loop.sensor_frame.nbytes,
                                  "command": loop.command_frame.nbytes}
+        write_run_json(out_dir, record)    # the session is open: frame sizes known
         recorder = ResultRecorder(out_dir, scenario.output.row_group_ticks, scenario.output.csv)
         timer = TickTimer()
         pacer = RealtimePacer(timer) if realtime else None
