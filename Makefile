@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: demo test test-fast bench fmus clean
+.PHONY: demo test test-fast lint bench fmus clean
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,6 +20,9 @@ demo: fmus
 
 test: fmus
 	$(BIN)/python -m pytest
+
+lint: $(INSTALLED)
+	$(BIN)/ruff check .
 
 # while editing: the same set-up, everything but the long closed-loop runs (tests marked slow)
 test-fast: fmus

@@ -81,12 +81,12 @@ def test_momentum_is_conserved_in_the_air_without_gravity(rover_plant_fmu):
     start |= {f"delta_dot_start[{i}]": 0.05 * (i - 3) for i in range(1, 7)}
     states = run(rover_plant_fmu, start, 3000, STATE)[::250]
     values = [momenta(ref.State.from_vector(x)) for x in states]
-    p0, l0, c0 = values[0]
+    p0, L0, c0 = values[0]
     assert np.max(np.abs(states[:, 12:15] - states[0, 12:15])) > 1.0, "the bogies swing far"
-    for k, (p, l, c) in enumerate(values):
+    for k, (p, L, c) in enumerate(values):
         t = 0.25 * k
         assert np.max(np.abs(p - p0)) < 1e-9 * np.linalg.norm(p0)
-        assert np.max(np.abs(l - l0)) < 1e-9 * np.linalg.norm(l0)
+        assert np.max(np.abs(L - L0)) < 1e-9 * np.linalg.norm(L0)
         assert np.max(np.abs(c - (c0 + p0 * t / M_TOTAL))) < 1e-9
 
 

@@ -707,7 +707,7 @@ def _headline_table(runs: list[RunView]) -> str:
 
 def _segment_tables(runs: list[RunView]) -> str:
     """All metrics of every segment, one table per segment, in a collapsed block."""
-    labels = list(dict.fromkeys(l for r in runs if r.metrics for l in r.metrics["segments"]))
+    labels = list(dict.fromkeys(label for r in runs if r.metrics for label in r.metrics["segments"]))
     units = mx.UNITS
     out = ["<details><summary>All metrics per phase and segment (SI units)</summary>"]
     for label in labels:

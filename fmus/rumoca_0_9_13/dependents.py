@@ -20,7 +20,7 @@ from ..build_error import BuildError
 _FUNCTION = re.compile(r"static void initialize_defaults\(ModelInstance\* m\) \{\n(.*?)\n\}",
                        re.S)
 _NUMBER = r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?"
-_ASSIGN_LOCAL = re.compile(rf"^(?P<local>\w+) = (?P<expr>.+);$")
+_ASSIGN_LOCAL = re.compile(r"^(?P<local>\w+) = (?P<expr>.+);$")
 _STORE = re.compile(r"^m->(?P<group>[a-z_]+)\[(?P<index>\d+)\] = (?P<expr>.+?);(\s*/\* (?P<name>.+) \*/)?$")
 _LITERAL = re.compile(rf"^\(?{_NUMBER}\)?$")
 _KEEP = re.compile(r"^(double\*? \w+ = .+;|m->dirty_values = 1;)$")
