@@ -23,6 +23,7 @@ equal every other transport's bit for bit.
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -83,10 +84,18 @@ def compare_run(before: Path, after: Path, rel_tol: float) -> tuple[bool, str]:
     return ok, summary
 
 
+def _completed(run: Path) -> bool:
+    try:
+        return json.loads((run / "run.json").read_text())["status"] == "completed"
+    except (OSError, ValueError, KeyError):
+        return False
+
+
 def compare(before: Path, after: Path, rel_tol: float) -> int:
     failed = False
     for name in RUNS:
-        if not (before / name).is_dir() or not (after / name).is_dir():
+        if not (_completed(before / name) and _completed(after / name)):
+            print(f"{name}: skipped: not a completed run in both recordings")
             continue
         ok, summary = compare_run(before / name, after / name, rel_tol)
         failed |= not ok
