@@ -153,14 +153,112 @@ def _normal_forces(kin, R, mass, g, pivots, F_N):
 
 
 @numba.njit(cache=True)
+def _mul(A, B, out):
+    """out = A @ B by plain loops (the operands are at most 12 x 12: a BLAS call costs more)."""
+    for i in range(A.shape[0]):
+        for j in range(B.shape[1]):
+            acc = 0.0
+            for k in range(A.shape[1]):
+                acc += A[i, k] * B[k, j]
+            out[i, j] = acc
+
+
+@numba.njit(cache=True)
+def _mul_tn(A, B, out):
+    """out = A^T @ B by plain loops."""
+    for i in range(A.shape[1]):
+        for j in range(B.shape[1]):
+            acc = 0.0
+            for k in range(A.shape[0]):
+                acc += A[k, i] * B[k, j]
+            out[i, j] = acc
+
+
+@numba.njit(cache=True)
+def _mul_vec(A, x, out):
+    """out = A @ x by plain loops."""
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for k in range(A.shape[1]):
+            acc += A[i, k] * x[k]
+        out[i] = acc
+
+
+@numba.njit(cache=True)
+def _symmetric_eigenvalues_3(S):
+    """Eigenvalues (ascending) of a symmetric 3 x 3 matrix by cyclic Jacobi rotations, to
+    rounding of its norm (as ``np.linalg.eigvalsh``; for the Gram matrix of (4.42))."""
+    a = S.copy()
+    for _ in range(16):
+        off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+        if off <= 1e-36 * (a[0, 0] ** 2 + a[1, 1] ** 2 + a[2, 2] ** 2):
+            break
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            if a[p, q] == 0.0:
+                continue
+            theta = (a[q, q] - a[p, p]) / (2.0 * a[p, q])
+            t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0)) if abs(theta) < 1e150 else 0.5 / abs(theta)
+            if theta < 0.0:
+                t = -t
+            c = 1.0 / np.sqrt(t * t + 1.0)
+            s = t * c
+            for r in range(3):
+                if r != p and r != q:
+                    arp, arq = a[r, p], a[r, q]
+                    a[r, p] = a[p, r] = c * arp - s * arq
+                    a[r, q] = a[q, r] = s * arp + c * arq
+            a[p, p] -= t * a[p, q]
+            a[q, q] += t * a[p, q]
+            a[p, q] = a[q, p] = 0.0
+    return np.sort(np.array([a[0, 0], a[1, 1], a[2, 2]]))
+
+
+@numba.njit(cache=True)
+def _solve(A, B, X):
+    """X = A^-1 B for A (n, n), B (n, m) by Gaussian elimination with partial pivoting
+    (the LU of ``np.linalg.solve``); False if a pivot is zero (A singular, LinAlgError there)."""
+    n = A.shape[0]
+    M = A.copy()
+    X[:, :] = B
+    for k in range(n):
+        pivot = k
+        for r in range(k + 1, n):
+            if abs(M[r, k]) > abs(M[pivot, k]):
+                pivot = r
+        if M[pivot, k] == 0.0:
+            return False
+        if pivot != k:
+            for j in range(n):
+                M[k, j], M[pivot, j] = M[pivot, j], M[k, j]
+            for j in range(X.shape[1]):
+                X[k, j], X[pivot, j] = X[pivot, j], X[k, j]
+        for r in range(k + 1, n):
+            factor = M[r, k] / M[k, k]
+            for j in range(k + 1, n):
+                M[r, j] -= factor * M[k, j]
+            for j in range(X.shape[1]):
+                X[r, j] -= factor * X[k, j]
+    for k in range(n - 1, -1, -1):
+        for j in range(X.shape[1]):
+            acc = X[k, j]
+            for c in range(k + 1, n):
+                acc -= M[k, c] * X[c, j]
+            X[k, j] = acc / M[k, k]
+    return True
+
+
+@numba.njit(cache=True)
 def _polar(A, N):
     """N = A (A^T A)^(-1/2) (``nullspace.orthonormal_polar``): the series I + E/2 + 3E^2/8
     for max|E| <= SERIES_LIMIT, else the eigendecomposition; False if A loses rank."""
     k = A.shape[1]
-    M = A.T @ A
+    M = np.empty((k, k))
+    _mul_tn(A, A, M)
     E = np.eye(k) - M
     if np.max(np.abs(E)) <= SERIES_LIMIT:
-        N[:, :] = A @ (np.eye(k) + 0.5 * E + 0.375 * (E @ E))
+        EE = np.empty((k, k))
+        _mul(E, E, EE)
+        _mul(A, np.eye(k) + 0.5 * E + 0.375 * EE, N)
         return True
     eigenvalues, Q = np.linalg.eigh(M)
     if eigenvalues[0] <= 1e-9 * eigenvalues[-1]:
@@ -339,8 +437,9 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
         u_tilde[a] = terms[0, a] + terms[1, a] + terms[2, a] + terms[3, a]  # (4.23)
 
     # allocation (4.40)-(4.47)
-    gram = G @ G.T
-    ev = np.linalg.eigvalsh(gram)
+    gram = np.empty((3, 3))
+    _mul(G, G.T, gram)
+    ev = _symmetric_eigenvalues_3(gram)
     s_max = np.sqrt(max(ev[2], 0.0))
     s_min = np.sqrt(max(ev[0], 0.0))
     tolerance = s_max * _RANK_TOLERANCE
@@ -353,11 +452,17 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
     G_pinv = np.empty((12, 3))
     following = False
     if rank == 3:
-        G_pinv[:, :] = np.linalg.solve(gram, G).T                           # (4.42)
-        following = _polar(previous - G_pinv @ (G @ previous), basis)     # (4.44)
+        X = np.empty((3, 12))
+        if _solve(gram, G, X):                                             # (4.42)
+            G_pinv[:, :] = X.T
+            GN, projected = np.empty((3, 9)), np.empty((12, 9))
+            _mul(G, previous, GN)
+            _mul(G_pinv, GN, projected)
+            following = _polar(previous - projected, basis)               # (4.44)
     if not following:
         _svd_pinv_and_null_basis(G, previous, G_pinv, basis)
-    F_ls = G_pinv @ u_tilde                                                # (4.43)
+    F_ls = np.empty(12)
+    _mul_vec(G_pinv, u_tilde, F_ls)                                        # (4.43)
     rho = state[_S_RHO:_S_RHO + 9]
     rho_target = state[_S_RHO_TARGET:_S_RHO_TARGET + 9]
     failed = False
@@ -368,21 +473,24 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
                 F = max(F_N[i], MIN_NORMAL_FORCE)
                 weight[2 * i] = weight[2 * i + 1] = 1.0 / F ** 2
             WN = weight.reshape((12, 1)) * basis
-            try:
-                target = np.linalg.solve(basis.T @ WN, -(WN.T @ F_ls))
-                failed = not np.all(np.isfinite(target))
-            except Exception:  # noqa: BLE001 -- numba catches no specific class; LinAlgError
-                failed = True
+            H, g, target = np.empty((9, 9)), np.empty((9, 1)), np.empty((9, 1))
+            _mul_tn(basis, WN, H)
+            _mul_tn(WN, F_ls.reshape((12, 1)), g)
+            failed = not _solve(H, -g, target) or not np.all(np.isfinite(target))
             if not failed:
-                rho_target[:] = target
+                rho_target[:] = target[:, 0]
         if started:
             rho[:] = rho + const[_C_ALPHA] * (rho_target - rho)            # PT1
         else:
             rho[:] = rho_target
-        F_T = F_ls + basis @ rho                                           # (4.45)
+        F_T = np.empty(12)
+        _mul_vec(basis, rho, F_T)
+        F_T += F_ls                                                        # (4.45)
     else:
         F_T = F_ls.copy()                                                  # rho = 0 (4.43)
-    residual = G @ F_T - u_tilde                                           # (4.46)
+    residual = np.empty(3)
+    _mul_vec(G, F_T, residual)
+    residual -= u_tilde                                                    # (4.46)
 
     # derivative filters (Sections 4.5, 4.6) and wheel level (4.55), (4.57)
     f, df, ddf = np.empty(12), np.empty(12), np.empty(12)
@@ -478,7 +586,7 @@ class Atc2Kernel:
     def step(self, tick: int, inputs, out_commands: np.ndarray, out_diagnostics: np.ndarray) -> None:
         """Tick ``tick``: ``inputs`` (45,) float64 in INPUT_NAMES order, or a mapping (see
         the module docstring); writes ``out_commands`` (12,) and ``out_diagnostics`` (70,)."""
-        if isinstance(inputs, Mapping):
+        if type(inputs) is not np.ndarray:
             inputs = self.pack(inputs)
         _step(tick, inputs, out_commands, out_diagnostics, self.const, self.state, _COEF,
               WHEEL_BOGIE_INDEX, self.reference, self.filters)

@@ -101,7 +101,7 @@ class IcrKernel:
         """``inputs`` (9,) float64 in INPUT_NAMES order or a mapping from those names; writes
         ``out_commands`` (12,) and ``out_diagnostics`` (9,). ``tick`` is unused (ICR has no
         schedule) and kept for the interface of ``Atc2Kernel.step``."""
-        if isinstance(inputs, Mapping):
+        if type(inputs) is not np.ndarray:
             for k, name in enumerate(INPUT_NAMES):
                 self._u[k] = inputs[name]
             inputs = self._u
