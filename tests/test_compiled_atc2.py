@@ -1,0 +1,145 @@
+"""The compiled ATC2 kernel against the numpy controller (the reference).
+
+Recorded closed loops (the nominal scenario through ``run_scenario`` in-process, the numpy
+controller in the loop) are replayed tick by tick through a fresh ``Atc2Kernel``; commands
+and diagnostics must equal the recorded ones to 1e-12 of each signal's range (absolute
+1e-12 where the range is zero), except the allocation residual ||G_a F_T - u~|| (4.46),
+which is rounding noise itself (~1e-13 N) and is held to an absolute 1e-9 N.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.atc2 import COMMANDS, DIAGNOSTICS, SENSORS, Atc2Controller
+from controller.compiled import atc2_kernel
+from controller.compiled.atc2_kernel import INPUT_GROUPS, INPUT_NAMES, N_DIAGNOSTICS, Atc2Kernel
+from controller.compiled.replay import read_run, relative_differences, replay
+from cosim.orchestrator import run_scenario
+from cosim.scenario import load_scenario
+from test_atc2 import sensor_sequence
+
+REL_TOL = 1e-12
+NOMINAL = Path(__file__).parents[1] / "scenarios" / "nominal.toml"
+RESIDUAL = 12 + [d.name for d in DIAGNOSTICS].index("atc2.residual")
+DT = 1e-3
+
+
+def assert_equivalent(recorded: np.ndarray, compiled: np.ndarray) -> None:
+    rel = relative_differences(recorded, compiled)
+    residual = np.max(np.abs(recorded[:, RESIDUAL] - compiled[:, RESIDUAL]))
+    rel[RESIDUAL] = 0.0
+    names = [s.name for s in COMMANDS] + [d.name for d in DIAGNOSTICS]
+    worst = int(np.argmax(rel))
+    assert rel[worst] <= REL_TOL, f"{names[worst]}: {rel[worst]:.3g} of its range"
+    assert residual <= 1e-9
+
+
+def record(tmp_path_factory, params: str, duration: float) -> tuple:
+    scenario = load_scenario(NOMINAL, ['controller.name="atc2"', f"controller.params={params}",
+                                       f"duration={duration!r}"])
+    from fmus.build import build_fmu
+    out = tmp_path_factory.mktemp("atc2")
+    outcome = run_scenario(scenario, build_fmu("RoverPlant"), out, transport="inproc")
+    assert outcome.status == "completed", outcome.reason
+    return read_run(out / "results.parquet", "atc2")
+
+
+@pytest.mark.parametrize("params", ["{}", "{drive_force_observer=true}", "{optimize=false}"])
+def test_kernel_reproduces_a_recorded_closed_loop(tmp_path_factory, params):
+    """5 s of the nominal scenario (start, rho* updates, observer and rho = 0 variants)."""
+    ticks, inputs, recorded = record(tmp_path_factory, params, 5.0)
+    kernel_params = {"{}": {}, "{drive_force_observer=true}": {"drive_force_observer": True},
+                     "{optimize=false}": {"optimize": False}}[params]
+    assert np.array_equal(replay("atc2", kernel_params, DT, ticks[:200], inputs[:200], False),
+                          recorded[:200])       # the recording is what the controller did
+    assert_equivalent(recorded, replay("atc2", kernel_params, DT, ticks, inputs, True))
+
+
+@pytest.mark.slow
+def test_kernel_reproduces_the_nominal_scenario_through_the_turn(tmp_path_factory):
+    """130 s of the nominal scenario: the slope, the sideways motion and the turn."""
+    ticks, inputs, recorded = record(tmp_path_factory, "{}", 130.0)
+    assert_equivalent(recorded, replay("atc2", {}, DT, ticks, inputs, True))
+
+
+def synthetic_inputs(n: int) -> np.ndarray:
+    """Steered wheels, drive torques, a turn and a step in the bogie angles at tick 300 (the
+    null space jumps: the eigendecomposition branch of the polar factor)."""
+    u = sensor_sequence(n)
+    k = np.arange(n)[:, None]
+    u[:, 15:21] = 0.3 * np.sin(3e-3 * k + np.arange(6))      # delta
+    u[:, 21:27] = 0.3 * 3e-3 * np.cos(3e-3 * k + np.arange(6))
+    u[:, 39:45] = 3.0 * np.sin(1e-2 * k)                     # T_drive
+    u[:, 5] = 0.02                                           # w_z
+    u[:, 35] = 0.03                                          # ref.w_z
+    u[300:, 9:12] += np.array([0.2, -0.15, 0.1])             # q_b jumps
+    return u
+
+
+@pytest.mark.parametrize("params", [{}, {"drive_force_observer": True, "update_every": 7},
+                                    {"optimize": False, "rho_tau": 0.0}])
+def test_kernel_matches_the_controller_on_synthetic_inputs(params):
+    u = synthetic_inputs(600)
+    ticks = np.arange(len(u))
+    assert_equivalent(replay("atc2", params, DT, ticks, u, False), replay("atc2", params, DT, ticks, u, True))
+
+
+def test_ports_match_the_controller_and_named_inputs_give_the_same_step():
+    assert INPUT_NAMES == tuple(s.name for s in SENSORS) and N_DIAGNOSTICS == len(DIAGNOSTICS)
+    assert len(Atc2Controller.outputs) == atc2_kernel.N_COMMANDS
+    u = synthetic_inputs(1)[0]
+    flat, named, grouped = (Atc2Kernel({}, DT) for _ in range(3))
+    results = [(np.empty(12), np.empty(N_DIAGNOSTICS)) for _ in range(3)]
+    flat.step(0, u, *results[0])
+    named.step(0, dict(zip(INPUT_NAMES, u)), *results[1])
+    start, groups = 0, {}
+    for name, size in INPUT_GROUPS:
+        groups[name] = u[start:start + size] if size > 1 else u[start]
+        start += size
+    grouped.step(0, groups, *results[2])
+    for cmd, diag in results[1:]:
+        assert np.array_equal(cmd, results[0][0]) and np.array_equal(diag, results[0][1])
+    flat.reset()
+    again = (np.empty(12), np.empty(N_DIAGNOSTICS))
+    flat.step(0, u, *again)
+    assert np.array_equal(again[0], results[0][0])
+
+
+def test_the_scipy_solver_is_not_compiled():
+    with pytest.raises(ValueError, match="solver"):
+        Atc2Kernel({"solver": "scipy"}, DT)
+
+
+def test_svd_fallback_matches_the_numpy_decomposition():
+    """The rank-deficient path: G_a^+ and the aligned null-space basis from the SVD."""
+    from controller.allocation_matrix import allocation_matrix, decompose
+    from controller.nullspace import align
+    G = allocation_matrix(np.array([0.1, -0.2, 0.05]))
+    previous = decompose(allocation_matrix(np.zeros(3))).null_basis()
+    svd = decompose(G)
+    G_pinv, N = np.empty((12, 3)), np.empty((12, 9))
+    atc2_kernel._svd_pinv_and_null_basis(G, np.ascontiguousarray(previous), G_pinv, N)
+    assert np.allclose(G_pinv, svd.pinv(), rtol=0, atol=1e-14)
+    assert np.allclose(N, align(svd.null_basis(), previous), rtol=0, atol=1e-14)
+
+
+def test_a_fresh_process_steps_within_five_seconds_of_importing_with_a_warm_cache():
+    Atc2Kernel({}, DT).step(0, synthetic_inputs(1)[0], np.empty(12), np.empty(N_DIAGNOSTICS))  # warm
+    code = textwrap.dedent("""
+        import time
+        start = time.perf_counter()
+        import numpy as np
+        from controller.compiled.atc2_kernel import Atc2Kernel
+        Atc2Kernel({}, 1e-3).step(0, np.zeros(45), np.empty(12), np.empty(70))
+        print(time.perf_counter() - start)
+    """)
+    seconds = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                   check=True).stdout)
+    assert seconds < 5.0
