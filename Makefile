@@ -28,6 +28,7 @@ bench: fmus
 	$(BIN)/python benchmarks/bench_transport_floor.py
 	$(BIN)/python benchmarks/bench_lockstep.py
 	$(BIN)/python benchmarks/bench_controllers.py
+	$(BIN)/python benchmarks/bench_compiled.py
 
 clean:
 	rm -rf $(VENV) fmus/build

@@ -2,9 +2,9 @@
 
 Recorded closed loops (the nominal scenario through ``run_scenario`` in-process, the numpy
 controller in the loop) are replayed tick by tick through a fresh ``Atc2Kernel``; commands
-and diagnostics must equal the recorded ones to 1e-12 of each signal's range (absolute
-1e-12 where the range is zero), except the allocation residual ||G_a F_T - u~|| (4.46),
-which is rounding noise itself (~1e-13 N) and is held to an absolute 1e-9 N.
+and diagnostics must equal the recorded ones to 1e-12 of each signal's range, absolute
+1e-12 where the range is below ``replay.RANGE_FLOOR`` (zero or round-off, e.g. the allocation
+residual (4.46)).
 """
 
 from __future__ import annotations
@@ -27,18 +27,14 @@ from test_atc2 import sensor_sequence
 
 REL_TOL = 1e-12
 NOMINAL = Path(__file__).parents[1] / "scenarios" / "nominal.toml"
-RESIDUAL = 12 + [d.name for d in DIAGNOSTICS].index("atc2.residual")
 DT = 1e-3
 
 
 def assert_equivalent(recorded: np.ndarray, compiled: np.ndarray) -> None:
     rel = relative_differences(recorded, compiled)
-    residual = np.max(np.abs(recorded[:, RESIDUAL] - compiled[:, RESIDUAL]))
-    rel[RESIDUAL] = 0.0
     names = [s.name for s in COMMANDS] + [d.name for d in DIAGNOSTICS]
     worst = int(np.argmax(rel))
     assert rel[worst] <= REL_TOL, f"{names[worst]}: {rel[worst]:.3g} of its range"
-    assert residual <= 1e-9
 
 
 def record(tmp_path_factory, params: str, duration: float) -> tuple:
@@ -131,14 +127,15 @@ def test_svd_fallback_matches_the_numpy_decomposition():
 
 
 def test_a_fresh_process_steps_within_five_seconds_of_importing_with_a_warm_cache():
+    """CPU time of the fresh process (its wall time on cores shared with other work is not
+    the kernel's): importing numpy, numba, the kernel and loading the compiled code."""
     Atc2Kernel({}, DT).step(0, synthetic_inputs(1)[0], np.empty(12), np.empty(N_DIAGNOSTICS))  # warm
     code = textwrap.dedent("""
         import time
-        start = time.perf_counter()
         import numpy as np
         from controller.compiled.atc2_kernel import Atc2Kernel
         Atc2Kernel({}, 1e-3).step(0, np.zeros(45), np.empty(12), np.empty(70))
-        print(time.perf_counter() - start)
+        print(time.process_time())
     """)
     seconds = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                    check=True).stdout)

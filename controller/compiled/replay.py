@@ -5,7 +5,7 @@ read, the commands it wrote and its ``diag.*`` diagnostics. ``replay`` feeds the
 inputs, tick by tick, to a fresh controller or kernel; ``relative_differences`` compares two
 sets of signals the way ``scripts/reference_runs.py`` does: per signal, the largest
 difference relative to the reference signal's range (max - min over the run), or absolute
-where that range is zero. Identical values (also inf) count as no difference.
+where that range is below ``RANGE_FLOOR`` (zero, or round-off). Identical values (also inf) count as no difference.
 """
 
 from __future__ import annotations
@@ -63,12 +63,19 @@ def replay(controller: str, params: Mapping[str, Any], dt: float, ticks: np.ndar
     return out
 
 
+RANGE_FLOOR = 1e-9
+"""Ranges below this (in the signal's SI unit) are round-off, not signal: the allocation
+residual (4.46) is ~1e-13 N throughout, the yaw torque of the normal forces ~1e-15 N m while
+the rover drives straight. Such signals are compared by their absolute difference."""
+
+
 def relative_differences(reference: np.ndarray, other: np.ndarray) -> np.ndarray:
     """Per column (n_out,): max |other - reference| / (max - min of reference), the range
-    taken as 1 where it is zero (absolute difference); 0 where the values are identical."""
+    taken as 1 (absolute difference) where it is below RANGE_FLOOR; 0 where identical."""
     same = (reference == other) | (np.isnan(reference) & np.isnan(other))
     diff = np.where(same, 0.0, np.abs(other - reference))
     finite = np.where(np.isfinite(reference), reference, np.nan)
-    span = np.nanmax(finite, axis=0) - np.nanmin(finite, axis=0)
-    span = np.where((span > 0) & np.isfinite(span), span, 1.0)
+    with np.errstate(invalid="ignore"):
+        span = np.nanmax(finite, axis=0) - np.nanmin(finite, axis=0)
+    span = np.where((span >= RANGE_FLOOR) & np.isfinite(span), span, 1.0)
     return np.max(diff, axis=0) / span
