@@ -45,7 +45,7 @@ def kernel_ns(kernel, u: np.ndarray, n_diagnostics: int) -> np.ndarray:
 
 
 def first_step_s(kernel_class, width: int, n_diagnostics: int) -> tuple[object, float]:
-    """A fresh kernel after one step, and that step's wall time (cache load or compile)."""
+    """A fresh kernel after one step, and the wall time of both (cache load or compile)."""
     start = time.perf_counter()
     kernel = kernel_class({}, 1e-3)
     kernel.step(0, np.zeros(width), np.empty(12), np.empty(n_diagnostics))

@@ -4,7 +4,13 @@ Recorded closed loops (the nominal scenario through ``run_scenario`` in-process,
 controller in the loop) are replayed tick by tick through a fresh ``Atc2Kernel``; commands
 and diagnostics must equal the recorded ones to 1e-12 of each signal's range, absolute
 1e-12 where the range is below ``replay.RANGE_FLOOR`` (zero or round-off, e.g. the allocation
-residual (4.46)).
+residual (4.46)), see ``replay.relative_differences``.
+
+Where the controller's own conditioning amplifies rounding more than that, a signal may
+differ by up to twice what a one-ulp change of the recorded inputs moves the kernel itself
+(``replay.rounding_sensitivity``): the steering torques, T_delta of (4.55) solved through
+V^-1 with k_0 = 1000 1/s^2 (on the 200 s nominal recording a one-ulp input change moves
+T_steer_cmd by 7e-12 of its range; the kernel differs from the numpy controller by 4e-12).
 """
 
 from __future__ import annotations
@@ -20,26 +26,35 @@ import pytest
 from controller.atc2 import COMMANDS, DIAGNOSTICS, SENSORS, Atc2Controller
 from controller.compiled import atc2_kernel
 from controller.compiled.atc2_kernel import INPUT_GROUPS, INPUT_NAMES, N_DIAGNOSTICS, Atc2Kernel
-from controller.compiled.replay import read_run, relative_differences, replay
+from controller.compiled.replay import read_run, relative_differences, replay, rounding_sensitivity
 from cosim.orchestrator import run_scenario
 from cosim.scenario import load_scenario
 from test_atc2 import sensor_sequence
 
 REL_TOL = 1e-12
 NOMINAL = Path(__file__).parents[1] / "scenarios" / "nominal.toml"
+NOMINAL_TERRA = Path(__file__).parents[1] / "scenarios" / "nominal_terra.toml"
 DT = 1e-3
 
 
-def assert_equivalent(recorded: np.ndarray, compiled: np.ndarray) -> None:
+def assert_equivalent(recorded: np.ndarray, compiled: np.ndarray, sensitivity: np.ndarray) -> None:
+    """Every signal within max(REL_TOL, 2 x its rounding sensitivity) of its range."""
     rel = relative_differences(recorded, compiled)
+    excess = rel / np.maximum(REL_TOL, 2.0 * sensitivity)
     names = [s.name for s in COMMANDS] + [d.name for d in DIAGNOSTICS]
-    worst = int(np.argmax(rel))
-    assert rel[worst] <= REL_TOL, f"{names[worst]}: {rel[worst]:.3g} of its range"
+    worst = int(np.argmax(excess))
+    assert excess[worst] <= 1.0, (f"{names[worst]}: {rel[worst]:.3g} of its range "
+                                  f"(rounding sensitivity {sensitivity[worst]:.3g})")
 
 
-def record(tmp_path_factory, params: str, duration: float) -> tuple:
-    scenario = load_scenario(NOMINAL, ['controller.name="atc2"', f"controller.params={params}",
-                                       f"duration={duration!r}"])
+def check_recording(ticks, inputs, recorded, params) -> None:
+    compiled = replay("atc2", params, DT, ticks, inputs, True)
+    assert_equivalent(recorded, compiled, rounding_sensitivity("atc2", params, DT, ticks, inputs))
+
+
+def record(tmp_path_factory, params: str, duration: float, scenario_file: Path = NOMINAL) -> tuple:
+    scenario = load_scenario(scenario_file, ['controller.name="atc2"', f"controller.params={params}",
+                                             f"duration={duration!r}"])
     from fmus.build import build_fmu
     out = tmp_path_factory.mktemp("atc2")
     outcome = run_scenario(scenario, build_fmu("RoverPlant"), out, transport="inproc")
@@ -47,22 +62,25 @@ def record(tmp_path_factory, params: str, duration: float) -> tuple:
     return read_run(out / "results.parquet", "atc2")
 
 
-@pytest.mark.parametrize("params", ["{}", "{drive_force_observer=true}", "{optimize=false}"])
-def test_kernel_reproduces_a_recorded_closed_loop(tmp_path_factory, params):
-    """5 s of the nominal scenario (start, rho* updates, observer and rho = 0 variants)."""
-    ticks, inputs, recorded = record(tmp_path_factory, params, 5.0)
-    kernel_params = {"{}": {}, "{drive_force_observer=true}": {"drive_force_observer": True},
-                     "{optimize=false}": {"optimize": False}}[params]
+@pytest.mark.parametrize("params, kernel_params, scenario_file", [
+    ("{}", {}, NOMINAL),
+    ("{optimize=false}", {"optimize": False}, NOMINAL),
+    # on the synthesis plant the observer's bias is a difference of equal forces (round-off
+    # against their size); on TerRA soil it is the real model error
+    ("{drive_force_observer=true}", {"drive_force_observer": True}, NOMINAL_TERRA)])
+def test_kernel_reproduces_a_recorded_closed_loop(tmp_path_factory, params, kernel_params, scenario_file):
+    """5 s of the nominal scenario (start, rho* updates, the rho = 0 and observer variants)."""
+    ticks, inputs, recorded = record(tmp_path_factory, params, 5.0, scenario_file)
     assert np.array_equal(replay("atc2", kernel_params, DT, ticks[:200], inputs[:200], False),
                           recorded[:200])       # the recording is what the controller did
-    assert_equivalent(recorded, replay("atc2", kernel_params, DT, ticks, inputs, True))
+    check_recording(ticks, inputs, recorded, kernel_params)
 
 
 @pytest.mark.slow
 def test_kernel_reproduces_the_nominal_scenario_through_the_turn(tmp_path_factory):
     """130 s of the nominal scenario: the slope, the sideways motion and the turn."""
     ticks, inputs, recorded = record(tmp_path_factory, "{}", 130.0)
-    assert_equivalent(recorded, replay("atc2", {}, DT, ticks, inputs, True))
+    check_recording(ticks, inputs, recorded, {})
 
 
 def synthetic_inputs(n: int) -> np.ndarray:
@@ -84,7 +102,7 @@ def synthetic_inputs(n: int) -> np.ndarray:
 def test_kernel_matches_the_controller_on_synthetic_inputs(params):
     u = synthetic_inputs(600)
     ticks = np.arange(len(u))
-    assert_equivalent(replay("atc2", params, DT, ticks, u, False), replay("atc2", params, DT, ticks, u, True))
+    check_recording(ticks, u, replay("atc2", params, DT, ticks, u, False), params)
 
 
 def test_ports_match_the_controller_and_named_inputs_give_the_same_step():

@@ -536,7 +536,9 @@ class Atc2Kernel:
     """ATC2's tick in one compiled call; ``step(tick, inputs, out_commands, out_diagnostics)``.
 
     ``params`` as ``Atc2Controller.reset`` (validated and turned into constants by the numpy
-    classes themselves), ``dt`` in s. ``reset()`` returns to the state after construction.
+    classes themselves), ``dt`` in s. The constructor steps a scratch state once, so that the
+    compiled code is loaded from numba's cache (or compiled) before the first real tick.
+    ``reset()`` returns to the state after construction.
     """
 
     def __init__(self, params: Mapping[str, Any], dt: float):
@@ -573,6 +575,8 @@ class Atc2Kernel:
             self.filters[k, :, :3], self.filters[k, :, 3] = fil._Ad, fil._Bd
         self.state = np.zeros(_N_STATE)
         self._u = np.zeros(N_INPUTS)
+        _step(0, self._u, np.empty(N_COMMANDS), np.empty(N_DIAGNOSTICS), self.const,
+              np.zeros(_N_STATE), _COEF, WHEEL_BOGIE_INDEX, self.reference, self.filters)
         self._index = {name: k for k, name in enumerate(INPUT_NAMES)}
         start, self._groups = 0, {}
         for name, size in INPUT_GROUPS:

@@ -79,7 +79,8 @@ def _step(u, cmd, diag, gains, state, coef, bogie, positions):
 
 
 class IcrKernel:
-    """ICR's tick in one compiled call; ``params`` as ``IcrController.reset``, ``dt`` in s."""
+    """ICR's tick in one compiled call; ``params`` as ``IcrController.reset``, ``dt`` in s.
+    The constructor steps a scratch state once (code loaded before the first real tick)."""
 
     def __init__(self, params: Mapping[str, Any], dt: float):
         k_p, k_i, i_limit = (np.broadcast_to(np.asarray(params.get(key, default), dtype=float), (3,))
@@ -92,6 +93,8 @@ class IcrKernel:
         self.state = np.zeros(9)
         self._positions = np.empty((6, 3))
         self._u = np.zeros(N_INPUTS)
+        _step(self._u, np.empty(N_COMMANDS), np.empty(N_DIAGNOSTICS), self.gains, np.zeros(9),
+              _COEF, WHEEL_BOGIE_INDEX, self._positions)        # load (or compile) the code now
 
     def reset(self) -> None:
         """Zero the integral and the held steering angles."""

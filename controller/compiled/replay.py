@@ -4,8 +4,8 @@ A run's ``results.parquet`` holds one row per tick with the sensor columns the c
 read, the commands it wrote and its ``diag.*`` diagnostics. ``replay`` feeds the recorded
 inputs, tick by tick, to a fresh controller or kernel; ``relative_differences`` compares two
 sets of signals the way ``scripts/reference_runs.py`` does: per signal, the largest
-difference relative to the reference signal's range (max - min over the run), or absolute
-where that range is below ``RANGE_FLOOR`` (zero, or round-off). Identical values (also inf) count as no difference.
+difference relative to the reference signal's range (max - min over the run), with the
+floors described at ``relative_differences``. Identical values (also inf) count as no difference.
 """
 
 from __future__ import annotations
@@ -68,14 +68,40 @@ RANGE_FLOOR = 1e-9
 residual (4.46) is ~1e-13 N throughout, the yaw torque of the normal forces ~1e-15 N m while
 the rover drives straight. Such signals are compared by their absolute difference."""
 
+MAGNITUDE_FLOOR = 1e-3
+"""The range is taken as at least this fraction of the signal's largest magnitude, so that
+a nearly constant signal (the condition number of G_a over seconds of straight driving:
+range 3e-9 at 1.2) is not held to far less than one rounding unit of its value: 1e-12 of
+1e-3 |x| is 4.5 units in the last place."""
 
-def relative_differences(reference: np.ndarray, other: np.ndarray) -> np.ndarray:
-    """Per column (n_out,): max |other - reference| / (max - min of reference), the range
-    taken as 1 (absolute difference) where it is below RANGE_FLOOR; 0 where identical."""
+
+def relative_differences(reference: np.ndarray, other: np.ndarray, strict: bool = False) -> np.ndarray:
+    """Per column (n_out,): max |other - reference| / scale; 0 where identical.
+
+    ``strict``: scale = the range (max - min) of the reference, 1 where it is zero. Otherwise
+    scale = max(range, MAGNITUDE_FLOOR max|reference|), and 1 (absolute) where that is below
+    RANGE_FLOOR."""
     same = (reference == other) | (np.isnan(reference) & np.isnan(other))
     diff = np.where(same, 0.0, np.abs(other - reference))
     finite = np.where(np.isfinite(reference), reference, np.nan)
     with np.errstate(invalid="ignore"):
         span = np.nanmax(finite, axis=0) - np.nanmin(finite, axis=0)
-    span = np.where((span >= RANGE_FLOOR) & np.isfinite(span), span, 1.0)
+        magnitude = np.nanmax(np.abs(finite), axis=0)
+    if strict:
+        span = np.where((span > 0) & np.isfinite(span), span, 1.0)
+    else:
+        span = np.maximum(span, MAGNITUDE_FLOOR * magnitude)
+        span = np.where((span >= RANGE_FLOOR) & np.isfinite(span), span, 1.0)
     return np.max(diff, axis=0) / span
+
+
+def rounding_sensitivity(controller: str, params: Mapping[str, Any], dt: float, ticks: np.ndarray,
+                         inputs: np.ndarray, seed: int = 0) -> np.ndarray:
+    """Per column, ``relative_differences`` between the kernel on ``inputs`` and on ``inputs``
+    changed by one unit in the last place (relative 2^-52, random sign): how far rounding-level
+    differences carry through the controller's own conditioning (the steering torques of
+    (4.55) amplify them: ~1e-11 to 1e-10 of their range over a run)."""
+    sign = np.random.default_rng(seed).choice([-1.0, 1.0], size=inputs.shape)
+    changed = np.ascontiguousarray(inputs * (1.0 + 2.0**-52 * sign))
+    return relative_differences(replay(controller, params, dt, ticks, inputs, True),
+                                replay(controller, params, dt, ticks, changed, True))
