@@ -577,6 +577,7 @@ class Atc2Kernel:
         self._u = np.zeros(N_INPUTS)
         _step(0, self._u, np.empty(N_COMMANDS), np.empty(N_DIAGNOSTICS), self.const,
               np.zeros(_N_STATE), _COEF, WHEEL_BOGIE_INDEX, self.reference, self.filters)
+        _step.disable_compile()     # outputs of another dtype or layout: TypeError, not a compile
         self._index = {name: k for k, name in enumerate(INPUT_NAMES)}
         start, self._groups = 0, {}
         for name, size in INPUT_GROUPS:
@@ -588,11 +589,14 @@ class Atc2Kernel:
         self.state[:] = 0.0
 
     def step(self, tick: int, inputs, out_commands: np.ndarray, out_diagnostics: np.ndarray) -> None:
-        """Tick ``tick``: ``inputs`` (45,) float64 in INPUT_NAMES order, or a mapping (see
-        the module docstring); writes ``out_commands`` (12,) and ``out_diagnostics`` (70,)."""
-        if type(inputs) is not np.ndarray:
-            inputs = self.pack(inputs)
-        _step(tick, inputs, out_commands, out_diagnostics, self.const, self.state, _COEF,
+        """Tick ``tick``: ``inputs`` (45,) in INPUT_NAMES order (any array-like, copied into
+        the kernel's input vector), or a mapping (see the module docstring); writes
+        ``out_commands`` (12,) and ``out_diagnostics`` (70,), float64 C-contiguous arrays."""
+        if isinstance(inputs, Mapping):
+            self.pack(inputs)
+        else:
+            self._u[:] = inputs
+        _step(tick, self._u, out_commands, out_diagnostics, self.const, self.state, _COEF,
               WHEEL_BOGIE_INDEX, self.reference, self.filters)
 
     def pack(self, inputs: Mapping[str, Any]) -> np.ndarray:

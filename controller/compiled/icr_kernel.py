@@ -95,18 +95,21 @@ class IcrKernel:
         self._u = np.zeros(N_INPUTS)
         _step(self._u, np.empty(N_COMMANDS), np.empty(N_DIAGNOSTICS), self.gains, np.zeros(9),
               _COEF, WHEEL_BOGIE_INDEX, self._positions)        # load (or compile) the code now
+        _step.disable_compile()     # outputs of another dtype or layout: TypeError, not a compile
 
     def reset(self) -> None:
         """Zero the integral and the held steering angles."""
         self.state[:] = 0.0
 
     def step(self, tick: int, inputs, out_commands: np.ndarray, out_diagnostics: np.ndarray) -> None:
-        """``inputs`` (9,) float64 in INPUT_NAMES order or a mapping from those names; writes
-        ``out_commands`` (12,) and ``out_diagnostics`` (9,). ``tick`` is unused (ICR has no
+        """``inputs`` (9,) in INPUT_NAMES order (any array-like, copied) or a mapping from
+        those names; writes ``out_commands`` (12,) and ``out_diagnostics`` (9,), float64
+        C-contiguous arrays. ``tick`` is unused (ICR has no
         schedule) and kept for the interface of ``Atc2Kernel.step``."""
-        if type(inputs) is not np.ndarray:
+        if isinstance(inputs, Mapping):
             for k, name in enumerate(INPUT_NAMES):
                 self._u[k] = inputs[name]
-            inputs = self._u
-        _step(inputs, out_commands, out_diagnostics, self.gains, self.state, _COEF,
+        else:
+            self._u[:] = inputs
+        _step(self._u, out_commands, out_diagnostics, self.gains, self.state, _COEF,
               WHEEL_BOGIE_INDEX, self._positions)
