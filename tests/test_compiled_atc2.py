@@ -11,6 +11,11 @@ differ by up to twice what a one-ulp change of the recorded inputs moves the ker
 (``replay.rounding_sensitivity``): the steering torques, T_delta of (4.55) solved through
 V^-1 with k_0 = 1000 1/s^2 (on the 200 s nominal recording a one-ulp input change moves
 T_steer_cmd by 7e-12 of its range; the kernel differs from the numpy controller by 4e-12).
+The null-space coordinates rho (4.45) are held to RHO_TOL: the basis they refer to follows
+the previous tick's (``nullspace``), so the two implementations' rounding drifts it apart
+tick by tick, without bound and without effect on the allocated forces F_T (held to
+REL_TOL): 2.5e-12 of rho's range after 130 s of the nominal scenario, 3e-13 after 200 s
+(where the turn has widened the range).
 """
 
 from __future__ import annotations
@@ -32,15 +37,21 @@ from cosim.scenario import load_scenario
 from test_atc2 import sensor_sequence
 
 REL_TOL = 1e-12
+RHO_TOL = 1e-11
+RHO = slice(12 + [d.name for d in DIAGNOSTICS].index("atc2.rho.1"),
+            12 + [d.name for d in DIAGNOSTICS].index("atc2.rho.9") + 1)
 NOMINAL = Path(__file__).parents[1] / "scenarios" / "nominal.toml"
 NOMINAL_TERRA = Path(__file__).parents[1] / "scenarios" / "nominal_terra.toml"
 DT = 1e-3
 
 
 def assert_equivalent(recorded: np.ndarray, compiled: np.ndarray, sensitivity: np.ndarray) -> None:
-    """Every signal within max(REL_TOL, 2 x its rounding sensitivity) of its range."""
+    """Every signal within max(REL_TOL, 2 x its rounding sensitivity) of its range, rho
+    within RHO_TOL."""
     rel = relative_differences(recorded, compiled)
-    excess = rel / np.maximum(REL_TOL, 2.0 * sensitivity)
+    tolerance = np.maximum(REL_TOL, 2.0 * sensitivity)
+    tolerance[RHO] = np.maximum(tolerance[RHO], RHO_TOL)
+    excess = rel / tolerance
     names = [s.name for s in COMMANDS] + [d.name for d in DIAGNOSTICS]
     worst = int(np.argmax(excess))
     assert excess[worst] <= 1.0, (f"{names[worst]}: {rel[worst]:.3g} of its range "
