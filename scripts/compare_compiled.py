@@ -5,9 +5,10 @@ recorded inputs go tick by tick through a fresh kernel (``controller.compiled``)
 run's controller parameters; its commands and diagnostics are compared with the recorded
 ones, which the numpy controller wrote in the closed loop. The first ``--check-numpy``
 ticks also go through a fresh numpy controller, which must reproduce the recording bit for
-bit (that the recording is what the controller saw and wrote). Prints one line per run:
-ticks, the largest difference relative to its signal's range and that signal; exits 1 if it
-exceeds ``--rel-tol``.
+bit (that the recording is what the controller saw and wrote). Prints per run the
+largest difference relative to its signal's range (strictly, and with the floors of
+``controller.compiled.replay.relative_differences``) over commands and over diagnostics;
+exits 1 if one with floors exceeds ``--rel-tol``.
 
 Usage: ``python scripts/compare_compiled.py RUN_DIR [RUN_DIR ...] [--rel-tol 1e-12]``
 """
@@ -47,15 +48,17 @@ def main() -> int:
         start = time.perf_counter()
         compiled = replay(controller, params, dt, ticks, inputs, compiled=True)
         seconds = time.perf_counter() - start
-        rel = relative_differences(recorded, compiled)
         names = signal_names(controller)[1]
-        k = int(np.argmax(rel))
-        worst = max(worst, float(rel[k]))
-        commands = rel[:12].max()
         print(f"{run.name}: {controller} {params} {len(ticks)} ticks; numpy replay bit-identical "
-              f"on {n} ticks: {numpy_identical}; compiled vs recorded: max rel {rel[k]:.3g} "
-              f"({names[k]}), commands {commands:.3g}, bit-identical signals "
-              f"{int(np.sum(rel == 0))}/{len(rel)}; replay {seconds:.1f} s")
+              f"on {n} ticks: {numpy_identical}; compiled replay {seconds:.1f} s")
+        for strict in (True, False):
+            rel = relative_differences(recorded, compiled, strict)
+            k, c = int(np.argmax(rel)), int(np.argmax(rel[:12]))
+            d = 12 + int(np.argmax(rel[12:]))
+            worst = max(worst, float(rel[k])) if not strict else worst
+            print(f"  {'range-relative' if strict else 'with floors   '}: max {rel[k]:.3g} ({names[k]}); "
+                  f"commands {rel[c]:.3g} ({names[c]}); diagnostics {rel[d]:.3g} ({names[d]}); "
+                  f"bit-identical signals {int(np.sum(rel == 0))}/{len(rel)}")
     return 0 if worst <= args.rel_tol else 1
 
 
