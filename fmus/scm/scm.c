@@ -21,6 +21,9 @@ static void cross3(const double a[3], const double b[3], double out[3]) {
     out[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+static double max2(double a, double b) { return a > b ? a : b; }
+static double min2(double a, double b) { return a < b ? a : b; }
+
 static int finite3(const double a[3]) {
     return isfinite(a[0]) && isfinite(a[1]) && isfinite(a[2]);
 }
@@ -166,6 +169,8 @@ typedef struct frame {
     double a[3];                     /* unit spin axis                     */
     double f[3];                     /* forward: a x z, normalized         */
     double k_bekker;                 /* k_c/b + k_phi (3.32)               */
+    double tan_phi;                  /* tan(phi) of (3.33)                 */
+    double rho_min;                  /* inner radius of the grouser boxes  */
     int n_lower;
     double u[SCM_MAX_LOWER_GROUSERS][3], t[SCM_MAX_LOWER_GROUSERS][3];
     double f_lo[SCM_MAX_LOWER_GROUSERS], f_hi[SCM_MAX_LOWER_GROUSERS];
@@ -193,10 +198,12 @@ static int make_frame(const scm_terrain* T, int wheel, const scm_wheel_state* s,
     cross3(F->f, F->a, down);
     cross3(F->a, down, axd);
     F->k_bekker = T->cfg.soil.k_c / g->width + T->cfg.soil.k_phi;
+    F->tan_phi = tan(T->cfg.soil.phi);
 
     F->n_lower = 0;
     double r = g->radius, h = g->grouser_height, th = g->grouser_thickness;
-    double rho_min = sqrt(fmax(r * r - 0.25 * th * th, 0.0));
+    double rho_min = sqrt(max2(r * r - 0.25 * th * th, 0.0));
+    F->rho_min = rho_min;
     for (int k = 0; k < g->n_grousers; k++) {
         double ang = s->angle + 2.0 * SCM_PI * k / g->n_grousers;
         double c = cos(ang), sn = sin(ang);
@@ -210,18 +217,19 @@ static int make_frame(const scm_terrain* T, int wheel, const scm_wheel_state* s,
             double rho = (cr & 1) ? r + h : rho_min;
             double tau = (cr & 2) ? 0.5 * th : -0.5 * th;
             double v = rho * uf + tau * tf;
-            lo = fmin(lo, v);
-            hi = fmax(hi, v);
+            lo = min2(lo, v);
+            hi = max2(hi, v);
         }
         F->f_lo[m] = lo;
         F->f_hi[m] = hi;
     }
     /* footprint: horizontal bounding box of the cylinder of radius r + h and
-     * width b, widened by one cell for the edge weights */
+     * width b, widened along the axis by one cell for the edge weights */
     double R_out = r + (g->n_grousers > 0 ? h : 0.0);
     double cell = T->cfg.cell;
-    double ex = 0.5 * g->width * fabs(F->a[0]) + R_out * sqrt(fmax(1.0 - F->a[0] * F->a[0], 0.0)) + cell;
-    double ey = 0.5 * g->width * fabs(F->a[1]) + R_out * sqrt(fmax(1.0 - F->a[1] * F->a[1], 0.0)) + cell;
+    double hw = 0.5 * g->width + cell;
+    double ex = hw * fabs(F->a[0]) + R_out * sqrt(max2(1.0 - F->a[0] * F->a[0], 0.0));
+    double ey = hw * fabs(F->a[1]) + R_out * sqrt(max2(1.0 - F->a[1] * F->a[1], 0.0));
     F->i_min = (int)ceil((s->centre[0] - ex - T->cfg.x_origin) / cell);
     F->i_max = (int)floor((s->centre[0] + ex - T->cfg.x_origin) / cell);
     F->j_min = (int)ceil((s->centre[1] - ey - T->cfg.y_origin) / cell);
@@ -271,19 +279,20 @@ static int lowest_point(const frame* F, const double d[3], double* z_low, double
         double disc = B * B - 4.0 * A * C;
         if (disc > 0.0) {
             double z = (-B - sqrt(disc)) / (2.0 * A);
+            double inv_r = 1.0 / r;
             best = z;
-            for (int k = 0; k < 3; k++) nf[k] = -(dp[k] + z * ep[k]) / r;
+            for (int k = 0; k < 3; k++) nf[k] = -(dp[k] + z * ep[k]) * inv_r;
             hit = 1;
         }
     }
     double r_tip = r + F->g->grouser_height, half_t = 0.5 * F->g->grouser_thickness;
-    double rho_min = sqrt(fmax(r * r - half_t * half_t, 0.0));
+    double rho_min = F->rho_min;
     for (int m = 0; m < F->n_lower; m++) {
         if (fc < F->f_lo[m] || fc > F->f_hi[m]) continue;
         double zl1, zh1, s1, zl2, zh2, s2;
         if (!slab(d, F->u[m], rho_min, r_tip, &zl1, &zh1, &s1)) continue;
         if (!slab(d, F->t[m], -half_t, half_t, &zl2, &zh2, &s2)) continue;
-        double zl = fmax(zl1, zl2), zh = fmin(zh1, zh2);
+        double zl = max2(zl1, zl2), zh = min2(zh1, zh2);
         if (!(zl <= zh) || !(zl < best)) continue;
         best = zl;
         const double* n = zl1 >= zl2 ? F->u[m] : F->t[m];
@@ -324,9 +333,9 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
     double xi = dot3(q, F->a);
     double e = 0.5 * cell * (fabs(F->a[0]) + fabs(F->a[1]));
     double hb = 0.5 * F->g->width;
-    double overlap = fmin(xi + e, hb) - fmax(xi - e, -hb);
+    double overlap = min2(xi + e, hb) - max2(xi - e, -hb);
     if (overlap <= 0.0) return 0;
-    double weight = fmin(overlap / (2.0 * e), 1.0);
+    double weight = min2(overlap / (2.0 * e), 1.0);
 
     double h_ref, s_pl;
     const double* j_c;
@@ -344,11 +353,11 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
 
     double sink = h_ref - z_low;
     double sigma_el = soil->K_elastic * (sink - s_pl);                /* elastic trial */
-    double sigma_b = F->k_bekker * pow(sink, soil->n);                /* (3.32) */
+    double sigma_b = F->k_bekker * (soil->n == 1.0 ? sink : pow(sink, soil->n));   /* (3.32) */
     double sigma, s_pl_new = s_pl;
     if (sigma_el > sigma_b) {                                         /* plastic flow */
         sigma = sigma_b;
-        s_pl_new = fmax(sink - sigma_b / soil->K_elastic, s_pl);
+        s_pl_new = max2(sink - sigma_b / soil->K_elastic, s_pl);
     } else {
         sigma = sigma_el;
     }
@@ -357,10 +366,10 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
     double wq[3], vp[3];
     cross3(s->omega, q, wq);
     for (int k = 0; k < 3; k++) vp[k] = s->velocity[k] + wq[k];
-    double nz = fmax(nf[2], SCM_MIN_NZ);
+    double nz = max2(nf[2], SCM_MIN_NZ);
     double vn = dot3(vp, nf);
     double v_pen = -vn / nz;                   /* rate of z_low descent */
-    sigma = fmax(sigma + soil->R_damping * v_pen, 0.0);
+    sigma = max2(sigma + soil->R_damping * v_pen, 0.0);
 
     /* Janosi-Hanamoto shear (3.33), (3.34). The soil of a 2.5D grid moves only
      * vertically, its surface with the wheel's lowest point (dz_low/dt =
@@ -374,7 +383,7 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
     double jn = dot3(jt, nf);
     for (int k = 0; k < 3; k++) jt[k] -= jn * nf[k];
     double jm = sqrt(dot3(jt, jt));
-    double tau = (soil->cohesion + sigma * tan(soil->phi)) * (1.0 - exp(-jm / soil->k_janosi));
+    double tau = (soil->cohesion + sigma * F->tan_phi) * (1.0 - exp(-jm / soil->k_janosi));
 
     double area_h = cell * cell * weight;
     double area_s = area_h / nz;               /* rim area of the node */
@@ -500,7 +509,7 @@ int scm_evaluate(const scm_terrain* T, int wheel, const scm_wheel_state* s, doub
                 out->force[k] += P.force[k];
                 out->torque[k] += tq[k];
             }
-            out->sinkage = fmax(out->sinkage, P.sinkage);
+            out->sinkage = max2(out->sinkage, P.sinkage);
             out->area += P.area;
             out->n_contact++;
         }
