@@ -113,13 +113,14 @@ class RigRun:
 
 def run_rig(terrain: Terrain, *, mass: float, load: float, t_end: float, dt: float,
             x0: float = 0.0, z0: float, v_x: float | None, omega_y: float,
-            damper: float, wheel: int = 0, angle0: float = 0.0) -> RigRun:
+            damper: float, wheel: int = 0, angle0: float = 0.0, t0: float = 0.0) -> RigRun:
     """Single-wheel rig: the carriage (mass [kg]) presses the wheel with `load` [N]
     and is damped vertically by `damper` [N.s/m] against the inertial frame (no
     force at a steady height, so steady states are those of the soil alone).
     With v_x given the carriage travels at v_x [m/s] (a testbed's speed
     control), else x is free (m x'' = F_x). The wheel turns at omega_y [rad/s];
-    its angle is angle0 + omega_y t. Classic RK4 with fixed step dt: the soil is
+    its angle is angle0 + omega_y (t - t0), t from t0 (at or after the terrain's
+    last commit). Classic RK4 with fixed step dt: the soil is
     evaluated at the four stage points and committed once at each step's end,
     as the FMU runtime will do."""
     n = int(round(t_end / dt))
@@ -127,7 +128,7 @@ def run_rig(terrain: Terrain, *, mass: float, load: float, t_end: float, dt: flo
 
     def state(t, y):
         return WheelState(centre=(y[0], 0.0, y[1]), axis=(0.0, 1.0, 0.0),
-                          angle=angle0 + omega_y * t, velocity=(y[2], 0.0, y[3]),
+                          angle=angle0 + omega_y * (t - t0), velocity=(y[2], 0.0, y[3]),
                           omega=(0.0, omega_y, 0.0))
 
     def deriv(t, y):
@@ -137,14 +138,14 @@ def run_rig(terrain: Terrain, *, mass: float, load: float, t_end: float, dt: flo
         return np.array([y[2], y[3], ax, az]), w
 
     ts, xs, zs, vzs, fs, ms, ss = [], [], [], [], [], [], []
-    t = 0.0
+    t = t0
     k1, _ = deriv(t, y)
     for step in range(n):
         k2, _ = deriv(t + 0.5 * dt, y + 0.5 * dt * k1)
         k3, _ = deriv(t + 0.5 * dt, y + 0.5 * dt * k2)
         k4, _ = deriv(t + dt, y + dt * k3)
         y = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        t = (step + 1) * dt
+        t = t0 + (step + 1) * dt
         terrain.commit([state(t, y)], t)
         k1, w = deriv(t, y)
         ts.append(t)
