@@ -193,9 +193,9 @@ static int make_frame(const scm_terrain* T, int wheel, const scm_wheel_state* s,
     cross3(F->a, zhat, F->f);
     double nf = sqrt(dot3(F->f, F->f));
     for (int k = 0; k < 3; k++) F->f[k] /= nf;
-    /* down direction in the wheel plane g_dn = -(z - a_z a)/|..| = f x a */
+    /* down direction in the wheel plane -(z - a_z a)/|..| = a x f */
     double down[3], axd[3];
-    cross3(F->f, F->a, down);
+    cross3(F->a, F->f, down);
     cross3(F->a, down, axd);
     F->k_bekker = T->cfg.soil.k_c / g->width + T->cfg.soil.k_phi;
     F->tan_phi = tan(T->cfg.soil.phi);
