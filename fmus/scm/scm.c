@@ -64,6 +64,8 @@ struct scm_terrain {
     int_list contact_prev, contact_now, rim;
     pending* pend;
     int n_pend, cap_pend;
+    int* wheel_begin;              /* per wheel: first pending record      */
+    double* wheel_volume;          /* per wheel: volume compacted [m^3]    */
 };
 
 static int list_push(int_list* l, int value) {
@@ -170,6 +172,8 @@ typedef struct frame {
     double f[3];                     /* forward: a x z, normalized         */
     double k_bekker;                 /* k_c/b + k_phi (3.32)               */
     double tan_phi;                  /* tan(phi) of (3.33)                 */
+    double inv_r, inv_2A;            /* 1/r, 1/(2 (1 - a_z^2))             */
+    double edge, inv_2edge;          /* cell's half extent along the axis  */
     double rho_min;                  /* inner radius of the grouser boxes  */
     int n_lower;
     double u[SCM_MAX_LOWER_GROUSERS][3], t[SCM_MAX_LOWER_GROUSERS][3];
@@ -199,6 +203,10 @@ static int make_frame(const scm_terrain* T, int wheel, const scm_wheel_state* s,
     cross3(F->a, down, axd);
     F->k_bekker = T->cfg.soil.k_c / g->width + T->cfg.soil.k_phi;
     F->tan_phi = tan(T->cfg.soil.phi);
+    F->inv_r = 1.0 / g->radius;
+    F->inv_2A = 0.5 / (1.0 - F->a[2] * F->a[2]);
+    F->edge = 0.5 * T->cfg.cell * (fabs(F->a[0]) + fabs(F->a[1]));
+    F->inv_2edge = 0.5 / F->edge;
 
     F->n_lower = 0;
     double r = g->radius, h = g->grouser_height, th = g->grouser_thickness;
@@ -278,10 +286,9 @@ static int lowest_point(const frame* F, const double d[3], double* z_low, double
         double C = dot3(dp, dp) - r * r;
         double disc = B * B - 4.0 * A * C;
         if (disc > 0.0) {
-            double z = (-B - sqrt(disc)) / (2.0 * A);
-            double inv_r = 1.0 / r;
+            double z = (-B - sqrt(disc)) * F->inv_2A;
             best = z;
-            for (int k = 0; k < 3; k++) nf[k] = -(dp[k] + z * ep[k]) * inv_r;
+            for (int k = 0; k < 3; k++) nf[k] = -(dp[k] + z * ep[k]) * F->inv_r;
             hit = 1;
         }
     }
@@ -331,11 +338,11 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
      * grid line) */
     double q[3] = {d[0], d[1], d[2] + z_low};
     double xi = dot3(q, F->a);
-    double e = 0.5 * cell * (fabs(F->a[0]) + fabs(F->a[1]));
+    double e = F->edge;
     double hb = 0.5 * F->g->width;
     double overlap = min2(xi + e, hb) - max2(xi - e, -hb);
     if (overlap <= 0.0) return 0;
-    double weight = min2(overlap / (2.0 * e), 1.0);
+    double weight = min2(overlap * F->inv_2edge, 1.0);
 
     double h_ref, s_pl;
     const double* j_c;
@@ -366,9 +373,9 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
     double wq[3], vp[3];
     cross3(s->omega, q, wq);
     for (int k = 0; k < 3; k++) vp[k] = s->velocity[k] + wq[k];
-    double nz = max2(nf[2], SCM_MIN_NZ);
+    double nz = max2(nf[2], SCM_MIN_NZ), inv_nz = 1.0 / nz;
     double vn = dot3(vp, nf);
-    double v_pen = -vn / nz;                   /* rate of z_low descent */
+    double v_pen = -vn * inv_nz;               /* rate of z_low descent */
     sigma = max2(sigma + soil->R_damping * v_pen, 0.0);
 
     /* Janosi-Hanamoto shear (3.33), (3.34). The soil of a 2.5D grid moves only
@@ -386,9 +393,10 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
     double tau = (soil->cohesion + sigma * F->tan_phi) * (1.0 - exp(-jm / soil->k_janosi));
 
     double area_h = cell * cell * weight;
-    double area_s = area_h / nz;               /* rim area of the node */
+    double area_s = area_h * inv_nz;           /* rim area of the node */
+    double inv_jm = jm > 0.0 ? 1.0 / jm : 0.0;
     for (int k = 0; k < 3; k++) {
-        double shear_dir = jm > 0.0 ? jt[k] / jm : 0.0;
+        double shear_dir = jt[k] * inv_jm;
         P->force[k] = area_s * (sigma * nf[k] - tau * shear_dir);
         P->lever[k] = q[k];
         P->shear[k] = jt[k];
@@ -466,6 +474,8 @@ void scm_destroy(scm_terrain* T) {
     free(T->contact_now.v);
     free(T->rim.v);
     free(T->pend);
+    free(T->wheel_begin);
+    free(T->wheel_volume);
     free(T);
 }
 
@@ -483,6 +493,12 @@ int scm_add_wheel(scm_terrain* T, const scm_wheel_geometry* g) {
         scm_wheel_geometry* w = realloc(T->wheels, sizeof *w * (size_t)cap);
         if (!w) return SCM_ERR_NOMEM;
         T->wheels = w;
+        int* begin = realloc(T->wheel_begin, sizeof(int) * (size_t)(cap + 1));
+        if (!begin) return SCM_ERR_NOMEM;
+        T->wheel_begin = begin;
+        double* vol = realloc(T->wheel_volume, sizeof(double) * (size_t)cap);
+        if (!vol) return SCM_ERR_NOMEM;
+        T->wheel_volume = vol;
         T->cap_wheels = cap;
     }
     T->wheels[T->n_wheels] = *g;
@@ -571,43 +587,43 @@ int scm_commit(scm_terrain* T, int n_wheels, const scm_wheel_state* states, doub
     if (!T || n_wheels != T->n_wheels || (n_wheels > 0 && !states) || !isfinite(t))
         return SCM_ERR_ARG;
     frame F;
-    for (int w = 0; w < n_wheels; w++) {
+    for (int w = 0; w < n_wheels; w++) {      /* refuse before changing anything */
         int rc = make_frame(T, w, &states[w], &F);
         if (rc != SCM_OK) return rc;
+    }
+    if (n_wheels == 0) {
+        T->t_committed = t;
+        return SCM_OK;
     }
     double dt = t - T->t_committed;
     T->commit_id++;
     T->n_pend = 0;
-    int* wheel_begin = malloc(sizeof(int) * (size_t)(n_wheels + 1));
-    if (!wheel_begin) return SCM_ERR_NOMEM;
     /* 1. trials of all wheels on the committed state */
     for (int w = 0; w < n_wheels; w++) {
-        wheel_begin[w] = T->n_pend;
+        T->wheel_begin[w] = T->n_pend;
         make_frame(T, w, &states[w], &F);
         for (int j = F.j_min; j <= F.j_max; j++) {
             for (int i = F.i_min; i <= F.i_max; i++) {
                 int idx = find_node(T, i, j);
                 probe P;
                 if (!probe_node(T, &F, i, j, dt, idx >= 0 ? &T->nodes[idx] : NULL, &P)) continue;
-                if (idx < 0 && (idx = find_or_insert(T, i, j)) < 0) { free(wheel_begin); return SCM_ERR_NOMEM; }
+                if (idx < 0 && (idx = find_or_insert(T, i, j)) < 0) return SCM_ERR_NOMEM;
                 pending pe = {idx, w, P.s_pl, {P.shear[0], P.shear[1], P.shear[2]}, P.z};
-                if (push_pending(T, &pe) != SCM_OK) { free(wheel_begin); return SCM_ERR_NOMEM; }
+                if (push_pending(T, &pe) != SCM_OK) return SCM_ERR_NOMEM;
             }
         }
     }
-    wheel_begin[n_wheels] = T->n_pend;
+    T->wheel_begin[n_wheels] = T->n_pend;
     /* 2. make them permanent */
-    double* volume = calloc((size_t)n_wheels + 1, sizeof(double));
-    if (!volume) { free(wheel_begin); return SCM_ERR_NOMEM; }
+    for (int w = 0; w < n_wheels; w++) T->wheel_volume[w] = 0.0;
     T->contact_now.n = 0;
     for (int p = 0; p < T->n_pend; p++) {
         node* n = &T->nodes[T->pend[p].node];
-        volume[T->pend[p].wheel] += (T->pend[p].s_pl - n->s_pl) * T->cfg.cell * T->cfg.cell;
+        T->wheel_volume[T->pend[p].wheel] += (T->pend[p].s_pl - n->s_pl) * T->cfg.cell * T->cfg.cell;
         n->s_pl = T->pend[p].s_pl;
         memcpy(n->shear, T->pend[p].shear, sizeof n->shear);
-        if (n->contact != T->commit_id && list_push(&T->contact_now, T->pend[p].node) != SCM_OK) {
-            free(wheel_begin); free(volume); return SCM_ERR_NOMEM;
-        }
+        if (n->contact != T->commit_id && list_push(&T->contact_now, T->pend[p].node) != SCM_OK)
+            return SCM_ERR_NOMEM;
         n->contact = T->commit_id;
     }
     /* 3. nodes that left the contact forget their shear displacement */
@@ -622,9 +638,8 @@ int scm_commit(scm_terrain* T, int n_wheels, const scm_wheel_state* states, doub
     int rc = SCM_OK;
     if (T->cfg.bulldozing)
         for (int w = 0; w < n_wheels && rc == SCM_OK; w++)
-            rc = bulldoze(T, w, &states[w], wheel_begin[w], wheel_begin[w + 1], volume[w]);
-    free(wheel_begin);
-    free(volume);
+            rc = bulldoze(T, w, &states[w], T->wheel_begin[w], T->wheel_begin[w + 1],
+                          T->wheel_volume[w]);
     T->t_committed = t;
     return rc;
 }

@@ -163,7 +163,8 @@ int scm_evaluate(const scm_terrain* terrain, int wheel,
                  const scm_wheel_state* state, double t, scm_wrench* out);
 
 /* Make the step ending at t permanent for all n_wheels registered wheels
- * (states[k] is wheel k's state at t). */
+ * (states[k] is wheel k's state at t). SCM_ERR_ARG changes nothing; after
+ * SCM_ERR_NOMEM the step may be partly committed. */
 int scm_commit(scm_terrain* terrain, int n_wheels,
                const scm_wheel_state* states, double t);
 
