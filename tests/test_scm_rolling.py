@@ -164,11 +164,16 @@ def test_rut_depth_is_the_plastic_sinkage_of_the_node_law(two_passes):
 
 def test_bulldozing_conserves_the_soil_volume():
     """With bulldozing on, the volume compacted each commit is raised on the
-    rut's lateral rims: the soil volume above the initial surface stays 0 to
-    round-off (each commit adds the volume in n_rim equal parts; bound 1e-10 of
-    the displaced volume for the ~200 commits), the rims stand above the initial
-    surface outside the wheel's width, and without bulldozing the volume lost is
-    the compacted volume."""
+    rut's lateral rims, which then erode towards the angle of repose (35 deg):
+    the soil volume above the initial surface stays 0 to round-off (each
+    commit adds the volume in n_rim equal parts and erosion moves equal and
+    opposite heights; bound 1e-10 of the displaced volume for the ~1500
+    commits, measured 4e-16), the rims stand above the initial surface outside
+    the wheel's width but not as walls (below 4 cm: without erosion the rut's
+    cross-section would pile up 16 cm high on two cell-wide columns); without
+    bulldozing the volume lost is the compacted volume. (Bulldozing changes
+    the pass: with it the wheel runs 2.0 cm deep instead of 2.85 cm; not
+    validated against a reference.)"""
     results = {}
     for bulldozing in (False, True):
         terrain = Terrain(cell=0.01, flat=0.0, soil=SOIL, bulldozing=bulldozing)
@@ -184,8 +189,9 @@ def test_bulldozing_conserves_the_soil_volume():
     v_on, comp_on, raised_on, nodes = results[True]
     assert comp_on > 1e-4                       # a real rut: > 0.1 l displaced
     assert abs(v_on) < 1e-10 * comp_on
-    rims = nodes[np.abs(nodes["j"]) * 0.01 > B / 2]
-    assert np.max(rims["h_ref"] - rims["h0"]) > 1e-3
+    rise = nodes["h_ref"] - nodes["s_pl"] - nodes["h0"]
+    outside = np.abs(nodes["j"]) * 0.01 > B / 2
+    assert 5e-3 < np.max(rise[outside]) < 0.04
 
 
 def test_grousers_give_a_force_ripple_at_the_grouser_passing_frequency():

@@ -47,7 +47,8 @@ class _Config(C.Structure):
         ("soil", _Soil), ("height_fn", _HEIGHT_FN), ("height_user", C.c_void_p),
         ("height_array", C.POINTER(C.c_double)),
         ("i0", C.c_int), ("j0", C.c_int), ("nx", C.c_int), ("ny", C.c_int),
-        ("bulldozing", C.c_int),
+        ("bulldozing", C.c_int), ("erosion_angle", C.c_double),
+        ("erosion_iterations", C.c_int),
     ]
 
 
@@ -199,10 +200,14 @@ class Terrain:
     """An SCM terrain. Exactly one height source: ``flat`` (a height [m]),
     ``height`` (a Python callable (x, y) -> z, slow: for tests), ``kinked``
     (a KinkedProfile, evaluated in C) or ``height_array`` ((array[ny, nx],
-    i0, j0): node (i, j) takes array[j - j0, i - i0], clamped at the edges)."""
+    i0, j0): node (i, j) takes array[j - j0, i - i0], clamped at the edges).
+    Bulldozing (off by default) raises the compacted volume at the rut's rims,
+    which then erode to erosion_angle [rad] (default: the soil's phi) in
+    erosion_iterations sweeps per commit."""
 
     def __init__(self, *, cell: float = 0.01, soil: Soil = Soil(),
                  origin: tuple[float, float] = (0.0, 0.0), bulldozing: bool = False,
+                 erosion_angle: float | None = None, erosion_iterations: int = 10,
                  flat: float | None = None, height: Callable[[float, float], float] | None = None,
                  kinked: KinkedProfile | None = None,
                  height_array: tuple[np.ndarray, int, int] | None = None):
@@ -214,6 +219,8 @@ class Terrain:
         cfg.x_origin, cfg.y_origin = origin
         cfg.soil = _Soil(*(getattr(soil, f.name) for f in dataclasses.fields(Soil)))
         cfg.bulldozing = int(bulldozing)
+        cfg.erosion_angle = soil.phi if erosion_angle is None else erosion_angle
+        cfg.erosion_iterations = erosion_iterations
         self._keep: list[object] = []
         if flat is not None:
             height_array = (np.array([[flat]], dtype=float), 0, 0)

@@ -61,7 +61,7 @@ struct scm_terrain {
     int n_wheels, cap_wheels;
     double t_committed;
     unsigned commit_id, rim_id;
-    int_list contact_prev, contact_now, rim;
+    int_list contact_prev, contact_now, rim, rim_next;
     pending* pend;
     int n_pend, cap_pend;
     int* wheel_begin;              /* per wheel: first pending record      */
@@ -428,6 +428,8 @@ scm_config scm_config_default(void) {
     memset(&c, 0, sizeof c);
     c.cell = 0.01;
     c.soil = scm_soil_default();
+    c.erosion_angle = c.soil.phi;
+    c.erosion_iterations = 10;
     return c;
 }
 
@@ -444,6 +446,9 @@ scm_terrain* scm_create(const scm_config* cfg) {
         || !isfinite(cfg->y_origin) || !soil_valid(&cfg->soil))
         return NULL;
     if (!cfg->height_fn && (!cfg->height_array || cfg->nx <= 0 || cfg->ny <= 0))
+        return NULL;
+    if (cfg->bulldozing && (!(cfg->erosion_angle > 0.0) || !(cfg->erosion_angle < 0.5 * SCM_PI)
+                            || cfg->erosion_iterations < 0))
         return NULL;
     scm_terrain* T = calloc(1, sizeof *T);
     if (!T) return NULL;
@@ -473,6 +478,7 @@ void scm_destroy(scm_terrain* T) {
     free(T->contact_prev.v);
     free(T->contact_now.v);
     free(T->rim.v);
+    free(T->rim_next.v);
     free(T->pend);
     free(T->wheel_begin);
     free(T->wheel_volume);
@@ -545,10 +551,52 @@ static int push_pending(scm_terrain* T, const pending* p) {
     return SCM_OK;
 }
 
+/* Erosion of the rims in T->rim: erosion_iterations sweeps over the active
+ * nodes (first the rims, then every node that received soil); a slope from
+ * an active node down to a 4-neighbour steeper than tan(erosion_angle) loses
+ * half its excess height to it (equal cells: volume conserved). Nodes in
+ * contact in this commit neither give nor take soil. */
+static int erode(scm_terrain* T) {
+    const double cell = T->cfg.cell;
+    const double dh_max = tan(T->cfg.erosion_angle) * cell;
+    static const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
+    for (int it = 0; it < T->cfg.erosion_iterations && T->rim.n > 0; it++) {
+        T->rim_id++;
+        T->rim_next.n = 0;
+        for (int k = 0; k < T->rim.n; k++) {
+            int a = T->rim.v[k];
+            for (int q = 0; q < 4; q++) {
+                int b = find_or_insert(T, T->nodes[a].i + di[q], T->nodes[a].j + dj[q]);
+                if (b < 0) return SCM_ERR_NOMEM;
+                node* na = &T->nodes[a];
+                node* nb = &T->nodes[b];
+                if (nb->contact == T->commit_id) continue;
+                double excess = (na->h_ref - na->s_pl) - (nb->h_ref - nb->s_pl) - dh_max;
+                if (!(excess > 0.0)) continue;
+                na->h_ref -= 0.5 * excess;
+                nb->h_ref += 0.5 * excess;
+                if (nb->rim != T->rim_id) {
+                    nb->rim = T->rim_id;
+                    if (list_push(&T->rim_next, b) != SCM_OK) return SCM_ERR_NOMEM;
+                }
+                if (na->rim != T->rim_id) {
+                    na->rim = T->rim_id;
+                    if (list_push(&T->rim_next, a) != SCM_OK) return SCM_ERR_NOMEM;
+                }
+            }
+        }
+        int_list tmp = T->rim;
+        T->rim = T->rim_next;
+        T->rim_next = tmp;
+    }
+    return SCM_OK;
+}
+
 /* Bulldozing of one wheel's commit: the volume compacted in this step,
  * cell^2 * sum of the plastic-sinkage increments, is raised evenly on the
  * rut's rims (the 8-neighbours of its contact nodes that are out of contact
- * and outside the wheel's width), so that the soil volume is conserved. */
+ * and outside the wheel's width), so that the soil volume is conserved;
+ * then the rims erode. */
 static int bulldoze(scm_terrain* T, int wheel, const scm_wheel_state* s, int p_begin,
                     int p_end, double volume) {
     if (!(volume > 0.0)) return SCM_OK;
@@ -580,7 +628,7 @@ static int bulldoze(scm_terrain* T, int wheel, const scm_wheel_state* s, int p_b
     if (T->rim.n == 0) return SCM_OK;
     double rise = volume / (T->rim.n * cell * cell);
     for (int k = 0; k < T->rim.n; k++) T->nodes[T->rim.v[k]].h_ref += rise;
-    return SCM_OK;
+    return erode(T);
 }
 
 int scm_commit(scm_terrain* T, int n_wheels, const scm_wheel_state* states, double t) {

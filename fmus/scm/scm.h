@@ -12,6 +12,14 @@
  *   j      shear displacement (3-vector, inertial frame) accumulated while
  *          the node is in contact; reset when it leaves the contact
  *
+ * Bulldozing (optional): the volume a wheel compacts in a commit is raised
+ * evenly on the rut's lateral rims (the out-of-contact 8-neighbours of its
+ * contact nodes outside the wheel's width), then the rims relax towards the
+ * angle of repose: erosion_iterations sweeps in which every slope steeper
+ * than tan(erosion_angle) between two out-of-contact 4-neighbours moves half
+ * the excess height downhill (cf. Chrono's erosion). Both conserve the soil
+ * volume to round-off.
+ *
  * Only nodes that were ever touched are stored (a hash map keyed by the
  * node's integer grid index); untouched nodes are h0 with zero state. Each
  * wheel is a rigid cylinder (radius, width) with optional grousers (radial
@@ -104,6 +112,8 @@ typedef struct scm_config {
     const double* height_array;
     int i0, j0, nx, ny;          /* extent of height_array in node indices  */
     int bulldozing;              /* 1: plastic volume raised at the rims    */
+    double erosion_angle;        /* bulldozing: angle of repose [rad]       */
+    int erosion_iterations;      /* bulldozing: relaxation sweeps per commit */
 } scm_config;
 
 /* Rigid wheel: cylinder with optional grousers (radial plates, evenly
@@ -148,7 +158,9 @@ typedef struct scm_terrain scm_terrain;
 
 scm_soil scm_soil_default(void);
 scm_config scm_config_default(void);   /* cell 1 cm, origin 0, Chrono soil,
-                                          no height source, bulldozing off */
+                                          no height source, bulldozing off
+                                          (erosion at the soil's phi, 35 deg,
+                                          10 sweeps) */
 
 /* NULL on invalid configuration or out of memory. */
 scm_terrain* scm_create(const scm_config* cfg);
