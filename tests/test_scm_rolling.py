@@ -63,7 +63,7 @@ def test_slip_sweep_against_bekker_wong_with_the_nodes_shear_length(sweep):
     the rim in SCM's vertically moving soil (scm_reference.shear_length_node,
     derived from the kinematics): sinkage within 4 %, drawbar pull within 3 % of
     the load, shear moment within 3 % of load * r (measured at 1 cm: sinkage
-    2-2.5 % shallower, |dF_x| <= 4.0 N = 2.5 % W, |dM_y| <= 0.23 N.m = 1.1 % W r;
+    1.5-2.4 % shallower, |dF_x| <= 4.0 N = 2.5 % W, |dM_y| <= 0.23 N.m = 1.1 % W r;
     the SCM's patch extends behind the bottom by its elastic rebound, which
     (3.35) lacks)."""
     for slip, (d, fx, my, fz) in sweep.items():
@@ -77,7 +77,7 @@ def test_slip_sweep_against_bekker_wong_with_the_nodes_shear_length(sweep):
 def test_slip_sweep_follows_the_printed_bekker_wong_trend(sweep):
     """Against (3.32)-(3.35) with the rim's shear length (3.40) as printed: the
     same trends (drawbar pull and drive torque rise, sinkage falls with slip),
-    sinkage within 6 % at every slip (measured 1-5 %), and drawbar pull within
+    sinkage within 6 % at every slip (measured 1.2-5.5 %), and drawbar pull within
     10 % at i = 0.4, where the two shear lengths give the same pull (the
     node-j reference is within 3 % of the printed one there; SCM measured
     +3.5 %). Elsewhere they differ by design: (3.40) is the slip of a rim point

@@ -60,7 +60,7 @@ def test_static_sinkage_matches_bekker_wong_within_5_percent_at_1cm(sinkage_erro
 def test_static_sinkage_converges_as_the_grid_is_refined(sinkage_errors):
     _, errors = sinkage_errors
     # 2 cm -> 1 cm -> 0.5 cm: the error shrinks at each refinement (measured
-    # -0.8 %, -0.08 %, +0.03 %) and is below 0.1 % at 0.5 cm
+    # -0.63 %, -0.08 %, -0.05 %) and is below 0.1 % at 0.5 cm
     assert abs(errors[0.01]) < abs(errors[0.02])
     assert abs(errors[0.005]) < abs(errors[0.01])
     assert abs(errors[0.005]) < 1e-3
