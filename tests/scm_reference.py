@@ -70,31 +70,52 @@ def shear_length_node(z, z0, slip, r):
 
 
 def rolling_forces(d0: float, slip: float, r: float, b: float, soil: Soil,
-                   shear_length=shear_length_rim):
+                   shear_length=shear_length_rim, elastic_rear: bool = False):
     """(F_z, F_x, M_y) [N, N, N.m] of (3.35) on a wheel rolling forward at slip
     i = 1 - v/(omega r) (3.38) with maximum sinkage d0; shear length (3.40) as
-    printed, or shear_length_node for the soil node's."""
+    printed, or shear_length_node for the soil node's.
+
+    elastic_rear adds the rear of the patch that an elasto-plastic soil of
+    stiffness K (SCM's node law) has and (3.35) lacks: behind the deepest point
+    the soil was compacted to sigma_B(d0) at the depth d0 and unloads
+    elastically as the rim rises, sigma(zeta) = sigma_B(d0) - K r (1 - cos zeta)
+    for zeta from 0 back to the angle where it vanishes."""
     z0 = entry_angle(d0, r)
     tan_phi = math.tan(soil.phi)
+    k_b = soil.bekker_modulus(b)
+    if elastic_rear:
+        z_rear = -math.acos(1.0 - k_b * d0 ** soil.n / (soil.K_elastic * r))
+
+        def sigma(z):
+            if z >= 0.0:
+                return _sigma(z, d0, r, b, soil)
+            return max(k_b * d0 ** soil.n - soil.K_elastic * r * (1.0 - math.cos(z)), 0.0)
+    else:
+        z_rear = 0.0
+
+        def sigma(z):
+            return _sigma(z, d0, r, b, soil)
 
     def tau(z):
         j = shear_length(z, z0, slip, r)
-        t = (soil.cohesion + _sigma(z, d0, r, b, soil) * tan_phi) * (1.0 - math.exp(-abs(j) / soil.k_janosi))
+        t = (soil.cohesion + sigma(z) * tan_phi) * (1.0 - math.exp(-abs(j) / soil.k_janosi))
         return math.copysign(t, j)
 
     opts = dict(epsabs=0.0, epsrel=1e-10, limit=200)
-    fz = quad(lambda z: _sigma(z, d0, r, b, soil) * math.cos(z) + tau(z) * math.sin(z), 0, z0, **opts)[0]
-    fx = quad(lambda z: -_sigma(z, d0, r, b, soil) * math.sin(z) + tau(z) * math.cos(z), 0, z0, **opts)[0]
-    m = quad(tau, 0, z0, **opts)[0]
+    parts = [(0.0, z0)] + ([(z_rear, 0.0)] if elastic_rear else [])
+    fz = sum(quad(lambda z: sigma(z) * math.cos(z) + tau(z) * math.sin(z), a, c, **opts)[0] for a, c in parts)
+    fx = sum(quad(lambda z: -sigma(z) * math.sin(z) + tau(z) * math.cos(z), a, c, **opts)[0] for a, c in parts)
+    m = sum(quad(tau, a, c, **opts)[0] for a, c in parts)
     return r * b * fz, r * b * fx, -r * r * b * m
 
 
 def rolling_state(load: float, slip: float, r: float, b: float, soil: Soil,
-                  shear_length=shear_length_rim):
+                  shear_length=shear_length_rim, elastic_rear: bool = False):
     """(d0, F_x, M_y) of the wheel rolling at slip under `load` (F_z = load)."""
-    d0 = brentq(lambda d: rolling_forces(d, slip, r, b, soil, shear_length)[0] - load,
-                1e-5, 0.9 * r, xtol=1e-13)
-    _, fx, my = rolling_forces(d0, slip, r, b, soil, shear_length)
+    def fz(d):
+        return rolling_forces(d, slip, r, b, soil, shear_length, elastic_rear)[0] - load
+    d0 = brentq(fz, 1e-5, 0.9 * r, xtol=1e-13)
+    _, fx, my = rolling_forces(d0, slip, r, b, soil, shear_length, elastic_rear)
     return d0, fx, my
 
 

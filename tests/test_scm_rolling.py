@@ -11,7 +11,11 @@ wheel starts on the surface at x = 0; the figures are averages over x in
 The Bekker-Wong references (scipy quadrature of (3.32)-(3.35)) are run with
 the node damping R = 0 in the SCM: R is Chrono's addition and has no
 counterpart in (3.35) (at 0.1 m/s it adds support at the front of the patch,
-4 % less sinkage).
+4 % less sinkage). Two references: the printed model (shear length (3.40), no
+rear patch), for the trends; and the continuum limit of the SCM's own node law
+(the shear length a soil node accumulates, and the elastic rear of the patch),
+derived from the kinematics and integrated by scipy, which the grid converges
+to.
 """
 
 from __future__ import annotations
@@ -58,20 +62,45 @@ def sweep():
     return out
 
 
-def test_slip_sweep_against_bekker_wong_with_the_nodes_shear_length(sweep):
-    """Against (3.32)-(3.35) with the shear length a soil node accumulates under
-    the rim in SCM's vertically moving soil (scm_reference.shear_length_node,
-    derived from the kinematics): sinkage within 4 %, drawbar pull within 3 % of
-    the load, shear moment within 3 % of load * r (measured at 1 cm: sinkage
-    1.5-2.4 % shallower, |dF_x| <= 4.0 N = 2.5 % W, |dM_y| <= 0.23 N.m = 1.1 % W r;
-    the SCM's patch extends behind the bottom by its elastic rebound, which
-    (3.35) lacks)."""
+def continuum(slip):
+    """The steady state SCM tends to as the grid is refined: (3.32)-(3.35) with
+    the shear length of a soil node (scm_reference.shear_length_node) and the
+    elastic rear of the patch (the soil behind the deepest point unloads with
+    K; 0.5 cm long here)."""
+    return rolling_state(LOAD, slip, R, B, SOIL_UNDAMPED, shear_length_node, elastic_rear=True)
+
+
+def test_slip_sweep_against_the_continuum_bekker_wong_reference(sweep):
+    """At 1 cm against continuum(): sinkage within 4 %, drawbar pull within 3 %
+    of the load, shear moment within 3 % of load * r (measured: sinkage
+    2.1-2.7 % deeper, drawbar pull 1.4-2.2 % of W lower, moment within 0.9 %
+    of W r: the 1 cm grid barely resolves the 0.5 cm elastic rear)."""
     for slip, (d, fx, my, fz) in sweep.items():
-        d_ref, fx_ref, my_ref = rolling_state(LOAD, slip, R, B, SOIL_UNDAMPED, shear_length_node)
+        d_ref, fx_ref, my_ref = continuum(slip)
         assert abs(fz - LOAD) < 0.01 * LOAD
         assert abs(d - d_ref) < 0.04 * d_ref, (slip, d, d_ref)
         assert abs(fx - fx_ref) < 0.03 * LOAD, (slip, fx, fx_ref)
         assert abs(my - my_ref) < 0.03 * LOAD * R, (slip, my, my_ref)
+
+
+def test_rolling_converges_to_the_continuum_reference_as_the_grid_is_refined(sweep):
+    """At 20 % slip, 2 cm -> 1 cm -> 0.5 cm: the sinkage error falls (measured
+    +3.5 %, +2.5 %, -0.4 %) and at 0.5 cm sinkage is within 1 %, drawbar pull
+    within 1 % of the load (measured 0.6 N = 0.4 %) and the moment within
+    0.5 % of load * r (measured 0.04 N.m)."""
+    d_ref, fx_ref, my_ref = continuum(0.2)
+    errors = {}
+    for cell in (0.02, 0.005):
+        terrain = Terrain(cell=cell, flat=0.0, soil=SOIL_UNDAMPED)
+        terrain.add_wheel(R, B)
+        errors[cell] = steady(drive(terrain, 0.2))
+    errors[0.01] = sweep[0.2]
+    e = {cell: abs(v[0] - d_ref) / d_ref for cell, v in errors.items()}
+    assert e[0.005] < e[0.01] < e[0.02]
+    d, fx, my, _ = errors[0.005]
+    assert e[0.005] < 0.01
+    assert abs(fx - fx_ref) < 0.01 * LOAD
+    assert abs(my - my_ref) < 0.005 * LOAD * R
 
 
 def test_slip_sweep_follows_the_printed_bekker_wong_trend(sweep):
@@ -79,8 +108,8 @@ def test_slip_sweep_follows_the_printed_bekker_wong_trend(sweep):
     same trends (drawbar pull and drive torque rise, sinkage falls with slip),
     sinkage within 6 % at every slip (measured 1.2-5.5 %), and drawbar pull within
     10 % at i = 0.4, where the two shear lengths give the same pull (the
-    node-j reference is within 3 % of the printed one there; SCM measured
-    +3.5 %). Elsewhere they differ by design: (3.40) is the slip of a rim point
+    node-j reference without the elastic rear is within 3 % of the printed
+    one there; SCM measured +3.5 %). Elsewhere they differ by design: (3.40) is the slip of a rim point
     over its contact time, SCM's j the shear of a soil node over its own (the
     dissertation, end of 3.5.2: j "would need to be a state of the soil"); the
     node's j is larger at high slip (factor 1/(1 - i)), so SCM pulls more at
