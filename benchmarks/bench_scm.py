@@ -88,6 +88,8 @@ def run(cell: float, n_grousers: int, n_substeps: int) -> dict:
         "substep_cpu_us": 1e6 * per_sub,
         "substep_wall_us": 1e6 * wall / n_substeps,
         "tick_1ms_cpu_us": 1e6 * per_sub * round(1e-3 / SUBSTEP),
+        # one force evaluation and one commit of one wheel: the unit of Chrono's anchor
+        "one_wheel_evaluate_and_commit_cpu_us": 1e6 * (cpu_eval / 4 + cpu_commit) / (6 * n_substeps),
         "nodes_visited_per_wheel": visited / (24 * n_substeps),
         "nodes_in_contact_per_wheel": contact / (24 * n_substeps),
     }
