@@ -3,8 +3,10 @@
 Six wheels (r 0.125 m, b 0.110 m; smooth and with 12 grousers of 1 cm) at the
 BB2 contact points roll forward at 0.1 m/s with 20 % slip, sunk 3 cm, over
 flat virgin soil of Chrono's demo parameters. One RK4 sub-step of the FMU
-runtime is 4 evaluations of all six wheels (the stage points) plus one commit;
-a 1 ms communication step is 4 such sub-steps at the default 0.25 ms. Timed
+runtime is 3 evaluations of all six wheels (the stage points k2, k3, k4) plus
+one commit, which also returns the wrenches at the step's end (the next
+sub-step's k1, bit for bit what a 4th evaluation would give); a 1 ms
+communication step is 4 such sub-steps at the default 0.25 ms. Timed
 through the ctypes binding, whose per-call overhead is measured separately and
 reported (not subtracted). Times are the process's CPU time (the machines
 running this are shared, so wall time is also printed). The shared object is
@@ -57,7 +59,7 @@ def run(cell: float, n_grousers: int, n_substeps: int) -> dict:
     for k in range(warmup):
         t = (k + 1) * SUBSTEP
         terrain.commit(states(t), t)
-    stage_offsets = (0.0, 0.5 * SUBSTEP, 0.5 * SUBSTEP, SUBSTEP)
+    stage_offsets = (0.5 * SUBSTEP, 0.5 * SUBSTEP, SUBSTEP)   # k2, k3, k4
     plans = []
     for k in range(n_substeps):
         t0 = (warmup + k) * SUBSTEP
@@ -65,6 +67,7 @@ def run(cell: float, n_grousers: int, n_substeps: int) -> dict:
         end = (_State * 6)(*(s._c() for s in states(t0 + SUBSTEP)))
         plans.append((stages, end, t0 + SUBSTEP))
     out = _Wrench()
+    ends = (_Wrench * 6)()
     ptr, evaluate, commit = terrain._ptr, lib.scm_evaluate, lib.scm_commit
     cpu_eval = cpu_commit = wall = 0.0
     visited = contact = 0
@@ -76,22 +79,22 @@ def run(cell: float, n_grousers: int, n_substeps: int) -> dict:
                 visited += out.n_visited
                 contact += out.n_contact
         c1 = time.process_time()
-        commit(ptr, 6, end, t1)
+        commit(ptr, 6, end, t1, ends)       # also the end-of-step wrenches (next k1)
         c2, w2 = time.process_time(), time.perf_counter()
         cpu_eval += c1 - c0
         cpu_commit += c2 - c1
         wall += w2 - w0
     per_sub = (cpu_eval + cpu_commit) / n_substeps
     return {
-        "evaluate_six_wheels_cpu_us": 1e6 * cpu_eval / (4 * n_substeps),
+        "evaluate_six_wheels_cpu_us": 1e6 * cpu_eval / (3 * n_substeps),
         "commit_six_wheels_cpu_us": 1e6 * cpu_commit / n_substeps,
         "substep_cpu_us": 1e6 * per_sub,
         "substep_wall_us": 1e6 * wall / n_substeps,
         "tick_1ms_cpu_us": 1e6 * per_sub * round(1e-3 / SUBSTEP),
         # one force evaluation and one commit of one wheel: the unit of Chrono's anchor
-        "one_wheel_evaluate_and_commit_cpu_us": 1e6 * (cpu_eval / 4 + cpu_commit) / (6 * n_substeps),
-        "nodes_visited_per_wheel": visited / (24 * n_substeps),
-        "nodes_in_contact_per_wheel": contact / (24 * n_substeps),
+        "one_wheel_evaluate_and_commit_cpu_us": 1e6 * (cpu_eval / 3 + cpu_commit) / (6 * n_substeps),
+        "nodes_visited_per_wheel": visited / (18 * n_substeps),
+        "nodes_in_contact_per_wheel": contact / (18 * n_substeps),
     }
 
 
@@ -115,7 +118,7 @@ def main() -> None:
                     figures[f"{tag}_{key}"] = round(val, 2)
             print(f"cell {cell * 100:.0f} cm, {grousers:2d} grousers: evaluate(6 wheels) "
                   f"{res['evaluate_six_wheels_cpu_us']:.1f} us, commit {res['commit_six_wheels_cpu_us']:.1f} us, "
-                  f"RK4 sub-step {res['substep_cpu_us']:.1f} us CPU ({res['substep_wall_us']:.1f} us wall), "
+                  f"RK4 sub-step (3 evaluations + commit) {res['substep_cpu_us']:.1f} us CPU ({res['substep_wall_us']:.1f} us wall), "
                   f"1 ms tick {res['tick_1ms_cpu_us']:.1f} us CPU; {res['nodes_visited_per_wheel']:.0f} nodes "
                   f"visited, {res['nodes_in_contact_per_wheel']:.0f} in contact per wheel")
     terrain = Terrain(flat=0.0)

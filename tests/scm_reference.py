@@ -121,7 +121,7 @@ def rolling_state(load: float, slip: float, r: float, b: float, soil: Soil,
 
 @dataclasses.dataclass
 class RigRun:
-    """Time series of a rig run, sampled at the step ends (after each commit)."""
+    """Time series of a rig run, sampled at the step ends (the commits' wrenches)."""
 
     t: np.ndarray        # s
     x: np.ndarray        # m, centre
@@ -141,9 +141,9 @@ def run_rig(terrain: Terrain, *, mass: float, load: float, t_end: float, dt: flo
     With v_x given the carriage travels at v_x [m/s] (a testbed's speed
     control), else x is free (m x'' = F_x). The wheel turns at omega_y [rad/s];
     its angle is angle0 + omega_y (t - t0), t from t0 (at or after the terrain's
-    last commit). Classic RK4 with fixed step dt: the soil is
-    evaluated at the four stage points and committed once at each step's end,
-    as the FMU runtime will do."""
+    last commit). Classic RK4 with fixed step dt: the soil is evaluated at the
+    stage points k2, k3, k4 and committed once at each step's end; the commit's
+    wrench is the next step's k1, as the FMU runtime will do."""
     n = int(round(t_end / dt))
     y = np.array([x0, z0, v_x if v_x is not None else 0.0, 0.0])
 
@@ -152,11 +152,14 @@ def run_rig(terrain: Terrain, *, mass: float, load: float, t_end: float, dt: flo
                           angle=angle0 + omega_y * (t - t0), velocity=(y[2], 0.0, y[3]),
                           omega=(0.0, omega_y, 0.0))
 
-    def deriv(t, y):
-        w = terrain.evaluate(wheel, state(t, y), t)
+    def rates(y, w):
         ax = 0.0 if v_x is not None else w.force[0] / mass
         az = (w.force[2] - load - damper * y[3]) / mass
-        return np.array([y[2], y[3], ax, az]), w
+        return np.array([y[2], y[3], ax, az])
+
+    def deriv(t, y):
+        w = terrain.evaluate(wheel, state(t, y), t)
+        return rates(y, w), w
 
     ts, xs, zs, vzs, fs, ms, ss = [], [], [], [], [], [], []
     t = t0
@@ -167,8 +170,8 @@ def run_rig(terrain: Terrain, *, mass: float, load: float, t_end: float, dt: flo
         k4, _ = deriv(t + dt, y + dt * k3)
         y = y + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
         t = t0 + (step + 1) * dt
-        terrain.commit([state(t, y)], t)
-        k1, w = deriv(t, y)
+        (w,) = terrain.commit([state(t, y)], t)   # the wrench at (t, y) before the commit
+        k1 = rates(y, w)
         ts.append(t)
         xs.append(y[0])
         zs.append(y[1])

@@ -75,6 +75,25 @@ def test_evaluate_before_and_after_commit_agree():
     np.testing.assert_allclose(after.torque, before.torque, rtol=0, atol=1e-12 * scale * R)
 
 
+def test_commit_returns_the_wrench_evaluate_gave_just_before_it():
+    """The end-of-step wrench that commit returns (the next RK4 step's k1) is
+    bit for bit what evaluate gives at the same state and time before the
+    commit, for each of two wheels (one with grousers, bulldozing on)."""
+    terrain = Terrain(cell=0.01, flat=0.0, soil=Soil(), bulldozing=True)
+    terrain.add_wheel(R, B, n_grousers=12, grouser_height=0.01)
+    terrain.add_wheel(R, B)
+    for k in range(40):
+        t = (k + 1) * 2.5e-4
+        states = [rolling(0.1 * t, t), dataclasses.replace(rolling(0.1 * t, t, slip=0.4), centre=(0.1 * t - 0.7, 0.0, R - 0.03))]
+        before = [terrain.evaluate(w, s, t) for w, s in enumerate(states)]
+        returned = terrain.commit(states, t)
+        for a, b in zip(before, returned):
+            assert a.force.tobytes() == b.force.tobytes()
+            assert a.torque.tobytes() == b.torque.tobytes()
+            assert (a.sinkage, a.area, a.n_contact, a.n_visited) == (b.sinkage, b.area, b.n_contact, b.n_visited)
+    assert returned[0].n_contact > 50 and returned[1].n_contact > 50
+
+
 def test_shear_trial_depends_on_slip_times_elapsed_time_only():
     """j_trial = j_committed + v_slip (t - t_committed): a wheel pressed into the
     soil and committed at rest, then sliding (no rotation) at v for dt shears as

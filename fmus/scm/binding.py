@@ -123,7 +123,8 @@ def load() -> C.CDLL:
         lib.scm_add_wheel.argtypes = [C.c_void_p, C.POINTER(_Geometry)]
         lib.scm_evaluate.argtypes = [C.c_void_p, C.c_int, C.POINTER(_State), C.c_double,
                                      C.POINTER(_Wrench)]
-        lib.scm_commit.argtypes = [C.c_void_p, C.c_int, C.POINTER(_State), C.c_double]
+        lib.scm_commit.argtypes = [C.c_void_p, C.c_int, C.POINTER(_State), C.c_double,
+                                   C.POINTER(_Wrench)]
         lib.scm_committed_time.restype = C.c_double
         lib.scm_committed_time.argtypes = [C.c_void_p]
         lib.scm_node_index.argtypes = [C.c_void_p, C.c_double, C.c_double,
@@ -194,6 +195,11 @@ class Wrench:
     area: float          # m^2, horizontal area of the patch
     n_contact: int
     n_visited: int
+
+
+def _wrench(w: _Wrench) -> Wrench:
+    return Wrench(np.array(w.force[:]), np.array(w.torque[:]), w.sinkage, w.area,
+                  w.n_contact, w.n_visited)
 
 
 class Terrain:
@@ -268,14 +274,17 @@ class Terrain:
         rc = self._lib.scm_evaluate(self._ptr, wheel, C.byref(state._c()), t, C.byref(out))
         if rc != 0:
             raise ValueError(f"scm_evaluate: error {rc}")
-        return Wrench(np.array(out.force[:]), np.array(out.torque[:]), out.sinkage,
-                      out.area, out.n_contact, out.n_visited)
+        return _wrench(out)
 
-    def commit(self, states: Sequence[WheelState], t: float) -> None:
+    def commit(self, states: Sequence[WheelState], t: float) -> list[Wrench]:
+        """Commit the step ending at t; returns each wheel's wrench at t as
+        evaluate() gave it just before the commit (bit for bit)."""
         arr = (_State * len(states))(*(s._c() for s in states))
-        rc = self._lib.scm_commit(self._ptr, len(states), arr, t)
+        out = (_Wrench * max(len(states), 1))()
+        rc = self._lib.scm_commit(self._ptr, len(states), arr, t, out)
         if rc != 0:
             raise ValueError(f"scm_commit: error {rc}")
+        return [_wrench(out[k]) for k in range(len(states))]
 
     @property
     def committed_time(self) -> float:

@@ -511,6 +511,20 @@ int scm_add_wheel(scm_terrain* T, const scm_wheel_geometry* g) {
     return T->n_wheels++;
 }
 
+/* Add one node's contribution to a wheel's wrench (the same arithmetic, in
+ * the same node order, for evaluate and commit). */
+static void accumulate(scm_wrench* out, const probe* P) {
+    double tq[3];
+    cross3(P->lever, P->force, tq);
+    for (int k = 0; k < 3; k++) {
+        out->force[k] += P->force[k];
+        out->torque[k] += tq[k];
+    }
+    out->sinkage = max2(out->sinkage, P->sinkage);
+    out->area += P->area;
+    out->n_contact++;
+}
+
 int scm_evaluate(const scm_terrain* T, int wheel, const scm_wheel_state* s, double t,
                  scm_wrench* out) {
     if (!T || !out || !isfinite(t)) return SCM_ERR_ARG;
@@ -525,15 +539,7 @@ int scm_evaluate(const scm_terrain* T, int wheel, const scm_wheel_state* s, doub
             int idx = find_node(T, i, j);
             probe P;
             if (!probe_node(T, &F, i, j, dt, idx >= 0 ? &T->nodes[idx] : NULL, &P)) continue;
-            double tq[3];
-            cross3(P.lever, P.force, tq);
-            for (int k = 0; k < 3; k++) {
-                out->force[k] += P.force[k];
-                out->torque[k] += tq[k];
-            }
-            out->sinkage = max2(out->sinkage, P.sinkage);
-            out->area += P.area;
-            out->n_contact++;
+            accumulate(out, &P);
         }
     }
     return SCM_OK;
@@ -631,7 +637,8 @@ static int bulldoze(scm_terrain* T, int wheel, const scm_wheel_state* s, int p_b
     return erode(T);
 }
 
-int scm_commit(scm_terrain* T, int n_wheels, const scm_wheel_state* states, double t) {
+int scm_commit(scm_terrain* T, int n_wheels, const scm_wheel_state* states, double t,
+               scm_wrench* out) {
     if (!T || n_wheels != T->n_wheels || (n_wheels > 0 && !states) || !isfinite(t))
         return SCM_ERR_ARG;
     frame F;
@@ -643,6 +650,7 @@ int scm_commit(scm_terrain* T, int n_wheels, const scm_wheel_state* states, doub
         T->t_committed = t;
         return SCM_OK;
     }
+    if (out) memset(out, 0, sizeof *out * (size_t)n_wheels);
     double dt = t - T->t_committed;
     T->commit_id++;
     T->n_pend = 0;
@@ -652,9 +660,11 @@ int scm_commit(scm_terrain* T, int n_wheels, const scm_wheel_state* states, doub
         make_frame(T, w, &states[w], &F);
         for (int j = F.j_min; j <= F.j_max; j++) {
             for (int i = F.i_min; i <= F.i_max; i++) {
+                if (out) out[w].n_visited++;
                 int idx = find_node(T, i, j);
                 probe P;
                 if (!probe_node(T, &F, i, j, dt, idx >= 0 ? &T->nodes[idx] : NULL, &P)) continue;
+                if (out) accumulate(&out[w], &P);
                 if (idx < 0 && (idx = find_or_insert(T, i, j)) < 0) return SCM_ERR_NOMEM;
                 pending pe = {idx, w, P.s_pl, {P.shear[0], P.shear[1], P.shear[2]}, P.z};
                 if (push_pending(T, &pe) != SCM_OK) return SCM_ERR_NOMEM;

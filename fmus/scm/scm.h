@@ -63,7 +63,10 @@
  *   scm_evaluate() would give at t), resets j of nodes that left the
  *   contact, optionally bulldozes, and sets t_committed = t.
  *   Consequently evaluate(state, t) just before and just after
- *   commit(state, t) agree to round-off (bulldozing off).
+ *   commit(state, t) agree to round-off (bulldozing off), and commit can
+ *   return the wrenches of evaluate(state, t) just before it, bit for bit,
+ *   which saves the end-of-step evaluation (RK4: 3 evaluations + 1 commit
+ *   per step).
  *   Rejected steps simply never commit. Nodes touched by two wheels in the
  *   same sub-step are committed in wheel order.
  */
@@ -175,10 +178,14 @@ int scm_evaluate(const scm_terrain* terrain, int wheel,
                  const scm_wheel_state* state, double t, scm_wrench* out);
 
 /* Make the step ending at t permanent for all n_wheels registered wheels
- * (states[k] is wheel k's state at t). SCM_ERR_ARG changes nothing; after
- * SCM_ERR_NOMEM the step may be partly committed. */
+ * (states[k] is wheel k's state at t). If out is not NULL, out[k] receives
+ * wheel k's wrench at (states[k], t) as scm_evaluate() gives it just before
+ * this commit, bit for bit: an integrator may take it as the derivative
+ * evaluation at the step's end (RK4's k1 of the next step) instead of
+ * evaluating once more. SCM_ERR_ARG changes nothing; after SCM_ERR_NOMEM the
+ * step may be partly committed. */
 int scm_commit(scm_terrain* terrain, int n_wheels,
-               const scm_wheel_state* states, double t);
+               const scm_wheel_state* states, double t, scm_wrench* out);
 
 /* Time of the last commit [s] (0 before the first). */
 double scm_committed_time(const scm_terrain* terrain);
