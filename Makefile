@@ -36,6 +36,7 @@ bench: fmus
 	$(BIN)/python benchmarks/bench_lockstep.py
 	$(BIN)/python benchmarks/bench_controllers.py
 	$(BIN)/python benchmarks/bench_compiled.py
+	$(BIN)/python benchmarks/bench_scm.py
 
 clean:
 	rm -rf $(VENV) fmus/build

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from fmus.scm.binding import KinkedProfile, Soil, Terrain, WheelState
-from scm_reference import run_rig
+from support.scm_reference import run_rig
 
 R, B = 0.125, 0.110
 MASS, LOAD = 16.67, 16.67 * 9.81

@@ -1,6 +1,6 @@
 """SCM (fmus/scm): a driven wheel rolling over the grid.
 
-The rig (tests/scm_reference.py): carriage 16.67 kg under 9.81 m/s^2, towed
+The rig (tests/support/scm_reference.py): carriage 16.67 kg under 9.81 m/s^2, towed
 at 0.1 m/s along +x, the wheel (r 0.125 m, b 0.110 m, spin axis +y) turned at
 omega = v/((1 - i) r) for the slip i (3.38); vertical motion free and damped
 by 1000 N.s/m against the inertial frame (no force at a steady height). RK4 at
@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from fmus.scm.binding import Soil, Terrain
-from scm_reference import rolling_state, run_rig, shear_length_node
+from support.scm_reference import rolling_state, run_rig, shear_length_node
 
 R, B = 0.125, 0.110
 MASS = 16.67
@@ -64,7 +64,7 @@ def sweep():
 
 def continuum(slip):
     """The steady state SCM tends to as the grid is refined: (3.32)-(3.35) with
-    the shear length of a soil node (scm_reference.shear_length_node) and the
+    the shear length of a soil node (support.scm_reference.shear_length_node) and the
     elastic rear of the patch (the soil behind the deepest point unloads with
     K; 0.5 cm long here)."""
     return rolling_state(LOAD, slip, R, B, SOIL_UNDAMPED, shear_length_node, elastic_rear=True)

@@ -1,7 +1,7 @@
 """SCM (fmus/scm): a wheel loaded on flat virgin soil, against Bekker-Wong.
 
 The reference is the first row of (3.35) with tau = 0 over the symmetric patch
-of a wheel pressed vertically (scipy quadrature, tests/scm_reference.py),
+of a wheel pressed vertically (scipy quadrature, tests/support/scm_reference.py),
 solved for the sinkage under the load. SCM's node law loads virgin soil on the
 Bekker curve (3.32) of the total sinkage, so on a fine grid the two agree;
 what remains is the grid's quadrature of the patch.
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from fmus.scm.binding import Soil, Terrain, WheelState
-from scm_reference import run_rig, static_load, static_sinkage
+from support.scm_reference import run_rig, static_load, static_sinkage
 
 R, B = 0.125, 0.110          # wheel radius and width [m] (issue 12)
 MASS = 16.67                 # kg
