@@ -26,10 +26,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_controllers import sensors, step_ns  # noqa: E402
-from controller.atc2 import Atc2Controller  # noqa: E402
+from controller import atc2, icr  # noqa: E402
+from controller.atc2 import Atc2Controller, Atc2Parameters  # noqa: E402
 from controller.compiled.atc2_kernel import N_DIAGNOSTICS as ATC2_DIAGNOSTICS, Atc2Kernel  # noqa: E402
 from controller.compiled.icr_kernel import N_DIAGNOSTICS as ICR_DIAGNOSTICS, IcrKernel  # noqa: E402
-from controller.icr import IcrController  # noqa: E402
+from controller.icr import IcrController, IcrParameters  # noqa: E402
 
 
 def kernel_ns(kernel, u: np.ndarray, n_diagnostics: int) -> np.ndarray:
@@ -44,10 +45,10 @@ def kernel_ns(kernel, u: np.ndarray, n_diagnostics: int) -> np.ndarray:
     return samples
 
 
-def first_step_s(kernel_class, width: int, n_diagnostics: int) -> tuple[object, float]:
+def first_step_s(kernel_class, params, width: int, n_diagnostics: int) -> tuple[object, float]:
     """A fresh kernel after one step, and the wall time of both (cache load or compile)."""
     start = time.perf_counter()
-    kernel = kernel_class({}, 1e-3)
+    kernel = kernel_class(params, 1e-3)
     kernel.step(0, np.zeros(width), np.empty(12), np.empty(n_diagnostics))
     return kernel, time.perf_counter() - start
 
@@ -60,15 +61,15 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=5000)
     args = parser.parse_args()
-    u_atc2 = sensors(args.ticks, len(Atc2Controller.inputs), "atc2")
-    u_icr = sensors(args.ticks, len(IcrController.inputs), "icr")
-    _, atc2_first = first_step_s(Atc2Kernel, u_atc2.shape[1], ATC2_DIAGNOSTICS)
-    _, icr_first = first_step_s(IcrKernel, u_icr.shape[1], ICR_DIAGNOSTICS)
+    u_atc2 = sensors(args.ticks, atc2.SENSOR_LAYOUT)
+    u_icr = sensors(args.ticks, icr.SENSOR_LAYOUT)
+    _, atc2_first = first_step_s(Atc2Kernel, Atc2Parameters(), u_atc2.shape[1], ATC2_DIAGNOSTICS)
+    _, icr_first = first_step_s(IcrKernel, IcrParameters(), u_icr.shape[1], ICR_DIAGNOSTICS)
     result = {
         "atc2_numpy": stats(step_ns(Atc2Controller(), {}, u_atc2)),
-        "atc2_compiled": stats(kernel_ns(Atc2Kernel({}, 1e-3), u_atc2, ATC2_DIAGNOSTICS)),
+        "atc2_compiled": stats(kernel_ns(Atc2Kernel(Atc2Parameters(), 1e-3), u_atc2, ATC2_DIAGNOSTICS)),
         "icr_numpy": stats(step_ns(IcrController(), {}, u_icr)),
-        "icr_compiled": stats(kernel_ns(IcrKernel({}, 1e-3), u_icr, ICR_DIAGNOSTICS)),
+        "icr_compiled": stats(kernel_ns(IcrKernel(IcrParameters(), 1e-3), u_icr, ICR_DIAGNOSTICS)),
     }
     result["atc2_speedup_median"] = result["atc2_numpy"]["median_us"] / result["atc2_compiled"]["median_us"]
     result["icr_speedup_median"] = result["icr_numpy"]["median_us"] / result["icr_compiled"]["median_us"]

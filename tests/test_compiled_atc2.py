@@ -28,12 +28,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.atc2 import COMMANDS, DIAGNOSTICS, SENSORS, Atc2Controller
+from controller.atc2 import COMMANDS, DIAGNOSTICS, SENSORS, Atc2Controller, Atc2Parameters
 from controller.compiled import atc2_kernel
 from controller.compiled.atc2_kernel import INPUT_GROUPS, INPUT_NAMES, N_DIAGNOSTICS, Atc2Kernel
 from controller.compiled.replay import read_run, relative_differences, replay, rounding_sensitivity
-from cosim.orchestrator import run_scenario
-from cosim.scenario import load_scenario
+from cosim.core.orchestrator import run_scenario
+from cosim.core.scenario import load_scenario
 from test_atc2 import sensor_sequence
 
 REL_TOL = 1e-12
@@ -120,7 +120,7 @@ def test_ports_match_the_controller_and_named_inputs_give_the_same_step():
     assert INPUT_NAMES == tuple(s.name for s in SENSORS) and N_DIAGNOSTICS == len(DIAGNOSTICS)
     assert len(Atc2Controller.outputs) == atc2_kernel.N_COMMANDS
     u = synthetic_inputs(1)[0]
-    flat, named, grouped = (Atc2Kernel({}, DT) for _ in range(3))
+    flat, named, grouped = (Atc2Kernel(Atc2Parameters(), DT) for _ in range(3))
     results = [(np.empty(12), np.empty(N_DIAGNOSTICS)) for _ in range(3)]
     flat.step(0, u, *results[0])
     named.step(0, dict(zip(INPUT_NAMES, u)), *results[1])
@@ -139,7 +139,7 @@ def test_ports_match_the_controller_and_named_inputs_give_the_same_step():
 
 def test_the_scipy_solver_is_not_compiled():
     with pytest.raises(ValueError, match="solver"):
-        Atc2Kernel({"solver": "scipy"}, DT)
+        Atc2Kernel(Atc2Parameters(solver="scipy"), DT)
 
 
 def test_svd_fallback_matches_the_numpy_decomposition():
@@ -158,12 +158,14 @@ def test_svd_fallback_matches_the_numpy_decomposition():
 def test_a_fresh_process_steps_within_five_seconds_of_importing_with_a_warm_cache():
     """CPU time of the fresh process (its wall time on cores shared with other work is not
     the kernel's): importing numpy, numba, the kernel and loading the compiled code."""
-    Atc2Kernel({}, DT).step(0, synthetic_inputs(1)[0], np.empty(12), np.empty(N_DIAGNOSTICS))  # warm
+    Atc2Kernel(Atc2Parameters(), DT).step(0, synthetic_inputs(1)[0], np.empty(12),
+                                          np.empty(N_DIAGNOSTICS))  # warm
     code = textwrap.dedent("""
         import time
         import numpy as np
+        from controller.atc2 import Atc2Parameters
         from controller.compiled.atc2_kernel import Atc2Kernel
-        Atc2Kernel({}, 1e-3).step(0, np.zeros(45), np.empty(12), np.empty(70))
+        Atc2Kernel(Atc2Parameters(), 1e-3).step(0, np.zeros(45), np.empty(12), np.empty(70))
         print(time.process_time())
     """)
     seconds = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -15,9 +15,9 @@ import pytest
 
 from controller.compiled.icr_kernel import INPUT_NAMES, N_DIAGNOSTICS, IcrKernel
 from controller.compiled.replay import read_run, relative_differences, replay
-from controller.icr import IcrController
-from cosim.orchestrator import run_scenario
-from cosim.scenario import load_scenario
+from controller.icr import IcrController, IcrParameters
+from cosim.core.orchestrator import run_scenario
+from cosim.core.scenario import load_scenario
 
 REL_TOL = 1e-12
 DT = 1e-3
@@ -52,7 +52,7 @@ def synthetic_inputs(n: int) -> np.ndarray:
     return u
 
 
-@pytest.mark.parametrize("params", [{}, {"k_p": 0.3, "k_i": [1.0, 0.0, 3.0], "i_limit": 0.01}])
+@pytest.mark.parametrize("params", [{}, {"k_p": [0.3, 0.3, 0.3], "k_i": [1.0, 0.0, 3.0], "i_limit": [0.01, 0.01, 0.01]}])
 def test_kernel_matches_the_controller_on_synthetic_inputs(params):
     u = synthetic_inputs(3000)
     ticks = np.arange(len(u))
@@ -64,7 +64,7 @@ def test_ports_match_the_controller_and_named_inputs_give_the_same_step():
     assert INPUT_NAMES == tuple(s.name for s in IcrController.inputs)
     assert N_DIAGNOSTICS == len(IcrController.diagnostics)
     u = synthetic_inputs(500)[450]
-    flat, named = IcrKernel({}, DT), IcrKernel({}, DT)
+    flat, named = IcrKernel(IcrParameters(), DT), IcrKernel(IcrParameters(), DT)
     a, b = (np.empty(12), np.empty(9)), (np.empty(12), np.empty(9))
     flat.step(0, u, *a)
     named.step(0, dict(zip(INPUT_NAMES, u)), *b)

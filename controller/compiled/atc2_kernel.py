@@ -56,12 +56,12 @@ import numba
 import numpy as np
 
 from ..allocation import Allocation
+from ..atc2 import Atc2Parameters
 from ..allocation_matrix import _SVD_EPS, GRAM_RANK_TOLERANCE, VIRTUAL_ROWS
 from ..bb2_geometry import BOGIE_PIVOTS, ROVER_MASS
 from ..derivative_filter import DerivativeFilter
-from ..drive_force_observer import DEFAULT_OMEGA
 from ..nullspace import SERIES_LIMIT
-from ..rover_level import G as GRAVITY, K_R0, K_RI, OUTPUTS, WINDUP_THRESHOLD, RoverLevelController
+from ..rover_level import G as GRAVITY, OUTPUTS, RoverLevelController
 from ..traction_optimizer import MIN_NORMAL_FORCE
 from ..wheel_level import WheelLevelController
 from ._kinematics import WHEEL_BOGIE_INDEX, coefficients, evaluate
@@ -535,24 +535,23 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
 class Atc2Kernel:
     """ATC2's tick in one compiled call; ``step(tick, inputs, out_commands, out_diagnostics)``.
 
-    ``params`` as ``Atc2Controller.reset`` (validated and turned into constants by the numpy
-    classes themselves), ``dt`` in s. The constructor steps a scratch state once, so that the
+    ``params`` the validated ``Atc2Parameters``, as ``Atc2Controller.reset`` takes them (turned
+    into constants by the numpy classes themselves), ``dt`` in s. The constructor steps a scratch state once, so that the
     compiled code is loaded from numba's cache (or compiled) before the first real tick.
     ``reset()`` returns to the state after construction.
     """
 
-    def __init__(self, params: Mapping[str, Any], dt: float):
-        if str(params.get("solver", "closed-form")) != "closed-form":
+    def __init__(self, params: Atc2Parameters, dt: float):
+        if params.solver != "closed-form":
             raise ValueError("solver: only the closed-form solve of (4.47) is compiled")
-        rover = RoverLevelController(params.get("k_r0", K_R0), params.get("k_rI", K_RI),
-                                     windup_threshold=params.get("windup_threshold", WINDUP_THRESHOLD))
-        allocation = Allocation(dt, int(params.get("update_every", 100)),
-                                float(params.get("rho_tau", 0.1)), bool(params.get("optimize", True)))
+        rover = RoverLevelController(params.k_r0, params.k_rI,
+                                     windup_threshold=params.windup_threshold)
+        allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize)
         wheels = WheelLevelController()
         optimizer = allocation.optimizer
-        filters = [DerivativeFilter(float(params.get("force_filter_omega", 50.0)), dt),
-                   DerivativeFilter(float(params.get("velocity_filter_omega", 50.0)), dt),
-                   DerivativeFilter(float(params.get("observer_omega", DEFAULT_OMEGA)), dt)]
+        filters = [DerivativeFilter(params.force_filter_omega, dt),
+                   DerivativeFilter(params.velocity_filter_omega, dt),
+                   DerivativeFilter(params.observer_omega, dt)]
         self.const = np.zeros(_N_CONST)
         c = self.const
         c[_C_K0:_C_K0 + 3], c[_C_KI:_C_KI + 3] = rover.k0, rover.kI
@@ -561,7 +560,7 @@ class Atc2Kernel:
         c[_C_BR:_C_BR + 18] = rover.B_r[OUTPUTS].reshape(-1)
         c[_C_DT], c[_C_ALPHA], c[_C_EVERY] = dt, optimizer.filter.alpha, optimizer.update_every
         c[_C_OPTIMIZE] = optimizer.enabled
-        c[_C_OBSERVER] = bool(params.get("drive_force_observer", False))
+        c[_C_OBSERVER] = params.drive_force_observer
         c[_C_MASS], c[_C_G] = ROVER_MASS, GRAVITY
         c[_C_WHEEL:_C_WHEEL + 7] = wheels.params.generated_args()
         c[_C_WK0:_C_WK0 + 2], c[_C_WK1:_C_WK1 + 2] = wheels.k_0, wheels.k_1

@@ -29,13 +29,13 @@ Outputs: ``out_commands`` (12,) = omega_cmd[1..6] (rad/s), delta_cmd[1..6] (rad)
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Mapping
 
 import numba
 import numpy as np
 
 from ..bb2_geometry import WHEEL_RADIUS
-from ..icr import DEFAULT_I_LIMIT, DEFAULT_K_I, DEFAULT_K_P, STANDSTILL
+from ..icr import STANDSTILL, IcrParameters
 from ._kinematics import WHEEL_BOGIE_INDEX, coefficients, evaluate
 
 INPUT_NAMES = ("v_r[1]", "v_r[2]", "w_r[3]", "q_b[1]", "q_b[2]", "q_b[3]",
@@ -79,13 +79,13 @@ def _step(u, cmd, diag, gains, state, coef, bogie, positions):
 
 
 class IcrKernel:
-    """ICR's tick in one compiled call; ``params`` as ``IcrController.reset``, ``dt`` in s.
+    """ICR's tick in one compiled call; ``params`` the validated ``IcrParameters``
+    (as ``IcrController.reset`` takes them), ``dt`` in s.
     The constructor steps a scratch state once (code loaded before the first real tick)."""
 
-    def __init__(self, params: Mapping[str, Any], dt: float):
-        k_p, k_i, i_limit = (np.broadcast_to(np.asarray(params.get(key, default), dtype=float), (3,))
-                             for key, default in (("k_p", DEFAULT_K_P), ("k_i", DEFAULT_K_I),
-                                                  ("i_limit", DEFAULT_I_LIMIT)))
+    def __init__(self, params: IcrParameters, dt: float):
+        k_p, k_i, i_limit = (np.asarray(value, dtype=float)
+                             for value in (params.k_p, params.k_i, params.i_limit))
         self.gains = np.empty(10)
         self.gains[0:3], self.gains[3:6] = k_p, k_i
         self.gains[6:9] = i_limit / np.where(k_i != 0, np.abs(k_i), np.inf)

@@ -18,6 +18,7 @@ import pyarrow.parquet as pq
 
 from ..atc2 import Atc2Controller
 from ..icr import IcrController
+from ..parameters import validate_parameters
 from .atc2_kernel import Atc2Kernel
 from .icr_kernel import IcrKernel
 
@@ -46,6 +47,7 @@ def replay(controller: str, params: Mapping[str, Any], dt: float, ticks: np.ndar
     """Commands and diagnostics (n, n_out) of a fresh numpy controller (``compiled=False``) or
     kernel stepped on the recorded ``inputs`` at ``ticks``."""
     cls, kernel_cls = CONTROLLERS[controller]
+    params = validate_parameters(controller, cls.Parameters, params)
     n_out = len(cls.outputs) + len(cls.diagnostics)
     out = np.empty((len(ticks), n_out))
     if compiled:
