@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.atc2 import COMMANDS, DIAGNOSTICS, SENSORS, Atc2Controller
+from controller.atc2 import COMMANDS, DIAGNOSTICS, SENSORS, Atc2Controller, Atc2Parameters
 from controller import registry
 
 DT = 1e-3
@@ -112,7 +112,7 @@ def test_one_tick_equals_4_23_4_45_4_55_4_57_computed_by_hand():
 
     u = _hand_sensors()
     c = Atc2Controller()
-    c.reset({"optimize": False}, DT)
+    c.reset(Atc2Parameters(optimize=False), DT)
     commands = c.step(0, u)
     names = [d.name for d in DIAGNOSTICS]
     diag = dict(zip(names, c.diagnostic_values()))

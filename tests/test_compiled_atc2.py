@@ -73,6 +73,7 @@ def record(tmp_path_factory, params: str, duration: float, scenario_file: Path =
     return read_run(out / "results.parquet", "atc2")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("params, kernel_params, scenario_file", [
     ("{}", {}, NOMINAL),
     ("{optimize=false}", {"optimize": False}, NOMINAL),

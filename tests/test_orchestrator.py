@@ -74,6 +74,7 @@ def test_results_carry_units_and_run_json(tmp_path, single_wheel_rig_fmu):
     assert len(csv_lines) == 501 and csv_lines[0].startswith("tick,time[s],x[m]")
 
 
+@pytest.mark.slow   # the ICR run over every transport below is the fast set's check
 @pytest.mark.parametrize("transport, udp_poll", [("zmq", "block"), ("zmq-ipc", "block"),
                                                  ("udp", "block"), ("udp", "busy"), ("shm", "block")])
 def test_every_transport_gives_bit_identical_results(tmp_path, single_wheel_rig_fmu, transport,

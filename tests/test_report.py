@@ -29,6 +29,10 @@ def images(html_part: str) -> list[bytes]:
     return [base64.b64decode(b) for b in re.findall(r"src='data:image/png;base64,([^']*)'", html_part)]
 
 
+# the report renders 200 s figure sets of synthetic runs: about 20 s for the module
+pytestmark = pytest.mark.slow
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")

@@ -108,6 +108,7 @@ def _dissipated_power(pp: ref.PlantParameters, s: ref.State, F_N, F_x, F_y) -> n
     return np.concatenate([normal, tangential, steering])
 
 
+@pytest.mark.slow
 def test_energy_loss_equals_the_dissipated_power_and_never_rises(rover_plant_fmu):
     """Passivity. From the flat-ground equilibrium, moving (v = (0.1, 0.05, 0) m/s, yaw rate
     0.2 rad/s, wheels at +-0.5 rad/s, steering axes turning), damping, friction and steering

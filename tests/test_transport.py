@@ -244,6 +244,7 @@ def test_udp_exchanges_survive_5_percent_loss_each_way(poll):
     assert proxy.dropped["request"] > 20 and proxy.dropped["reply"] > 20, proxy.dropped
 
 
+@pytest.mark.slow
 def test_udp_exchanges_survive_loss_duplicates_and_reordering():
     server_endpoint = free_endpoint("udp")
     proxy = LossyProxy(parse_endpoint(server_endpoint).port, drop=0.05, duplicate=0.05, seed=7)

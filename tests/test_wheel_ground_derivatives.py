@@ -21,6 +21,7 @@ F_N = np.array([100.0, 150.0, 230.0, 250.0, 170.0, 115.0])
 RNG = np.random.default_rng(29)
 
 
+@pytest.mark.slow
 def test_regenerating_gives_the_committed_file(tmp_path: pathlib.Path):
     """The committed module is what the generator writes (byte for byte). A failure after a
     sympy upgrade means: regenerate, review the diff, commit."""
