@@ -11,7 +11,8 @@ A controller is a discrete-time system stepped once per tick (t = tick * dt):
 * ``outputs``: the commands it writes, each the name of a plant input;
 * ``diagnostics``: named values published every tick (may be empty);
 * ``step(tick, u) -> y``: ``u`` holds the ``inputs`` in order, ``y`` the
-  ``outputs`` in order (float64 vectors); ``diagnostic_values()`` the
+  ``outputs`` in order (float64 vectors; ``u`` is the session's buffer, refilled
+  every tick: copy what must outlive the call); ``diagnostic_values()`` the
   diagnostics of the last step.
 
 A controller must be deterministic: the same ``reset`` and the same input

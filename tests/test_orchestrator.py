@@ -243,24 +243,31 @@ def test_realtime_paces_to_the_wall_clock(tmp_path, single_wheel_rig_fmu):
     assert timing["rtf_total"] <= 1.0 + 1e-6 and timing["overruns"] >= 0
 
 
-@pytest.mark.slow
-def test_udp_with_5_percent_loss_is_bit_identical_to_zeromq(tmp_path, single_wheel_rig_fmu):
-    """A relay drops 5 % of datagrams each way: resends cost time, never a step or a tick."""
+def _through_lossy_relay(seed: int, run_attached):
+    """``run_attached(endpoint)`` against a controller process listening on UDP behind a relay
+    that drops 5 % of datagrams each way (``seed``); the run's outcome and the relay."""
     from cosim.core.transport import parse_endpoint
     from support.lossy_udp_proxy import LossyProxy
-    reference = table(run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="zmq",
-                          name="zmq"))
     server = free_endpoint("udp")
     controller = subprocess.Popen([sys.executable, "-m", "cosim.cli", "controller", "serve",
                                    "--endpoint", server], cwd=REPO)
-    proxy = LossyProxy(parse_endpoint(server).port, drop=0.05, seed=11)
+    proxy = LossyProxy(parse_endpoint(server).port, drop=0.05, seed=seed)
     proxy.start()
     try:
-        outcome = run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="udp",
-                      attach=proxy.endpoint, name="udp-lossy")
+        return run_attached(proxy.endpoint), proxy
     finally:
         proxy.stop()
         controller.wait(10)
+
+
+@pytest.mark.slow
+def test_udp_with_5_percent_loss_is_bit_identical_to_zeromq(tmp_path, single_wheel_rig_fmu):
+    """A relay drops 5 % of datagrams each way: resends cost time, never a step or a tick."""
+    reference = table(run(tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="zmq",
+                          name="zmq"))
+    outcome, proxy = _through_lossy_relay(11, lambda endpoint: run(
+        tmp_path, single_wheel_rig_fmu, "duration=2.0", transport="udp", attach=endpoint,
+        name="udp-lossy"))
     assert outcome.status == "completed", outcome.reason
     assert proxy.dropped["request"] > 50 and proxy.dropped["reply"] > 50, proxy.dropped
     rows = table(outcome)
@@ -313,18 +320,8 @@ def test_icr_on_the_rover_plant_is_bit_identical_over_every_transport(tmp_path, 
 def test_icr_over_udp_with_5_percent_loss_is_bit_identical(tmp_path, rover_plant_fmu, icr_reference):
     """A relay drops 5 % of datagrams each way between the orchestrator and an ICR controller
     process: resends cost time, never a sensor value, a step or a tick."""
-    from cosim.core.transport import parse_endpoint
-    from support.lossy_udp_proxy import LossyProxy
-    server = free_endpoint("udp")
-    controller = subprocess.Popen([sys.executable, "-m", "cosim.cli", "controller", "serve",
-                                   "--endpoint", server], cwd=REPO)
-    proxy = LossyProxy(parse_endpoint(server).port, drop=0.05, seed=5)
-    proxy.start()
-    try:
-        outcome = icr_run(tmp_path, rover_plant_fmu, "udp", "udp-lossy", attach=proxy.endpoint)
-    finally:
-        proxy.stop()
-        controller.wait(10)
+    outcome, proxy = _through_lossy_relay(5, lambda endpoint: icr_run(
+        tmp_path, rover_plant_fmu, "udp", "udp-lossy", attach=endpoint))
     assert outcome.status == "completed", outcome.reason
     assert proxy.dropped["request"] > 20 and proxy.dropped["reply"] > 20, proxy.dropped
     rows = table(outcome)

@@ -18,6 +18,8 @@ from __future__ import annotations
 import os
 import time
 
+import numpy as np
+
 from controller import registry
 from controller.base import Controller, ControllerConfigError
 from controller.parameters import validate_parameters
@@ -48,7 +50,8 @@ class ControllerSession:
         start = time.perf_counter_ns()
         tick = self._sensor.decode(payload)
         try:
-            self._outputs[:] = self.controller.step(tick, self._sensor.values[self._select])
+            np.take(self._sensor.values, self._select, out=self._inputs)
+            self._outputs[:] = self.controller.step(tick, self._inputs)
             if self._diagnostics.size:
                 self._diagnostics[:] = self.controller.diagnostic_values()
         except Exception as err:        # any failure of the controller's code ends the run
@@ -77,6 +80,7 @@ class ControllerSession:
             return handshake.error_reply(str(err))
         self.controller = controller
         self._select = selector(request["sensors"], controller.inputs)
+        self._inputs = np.empty(len(self._select))     # the controller's inputs, refilled per tick
         self._sensor = SensorFrame(len(request["sensors"]))
         self._command = CommandFrame(len(ports.outputs) + len(ports.diagnostics))
         self._outputs = self._command.values[:len(ports.outputs)]
