@@ -11,6 +11,8 @@ specific to the compiler version)::
     rumoca_0_9_13.evaluation_order   passes of compute_algebraics that make every value fresh
     rumoca_0_9_13.c_patches      checked text patches of rumoca's C, renamed entry points
     runtime/cosim_runtime.c      RK4 fmi2DoStep with sub-step parameter, events, range checks
+    soil_port + runtime/cosim_soil.c  the SCM grid (scm/) as contact_model 3, for a model
+                                 with a soil port
     gcc                          one shared object, zipped with sources into <Model>.fmu
 
 An FMU is rebuilt only when its key changes: a SHA-256 over the Modelica
@@ -31,6 +33,7 @@ import zipfile
 from pathlib import Path
 
 from . import toolchain
+from . import soil_port
 from .build_error import BuildError
 from .rumoca_0_9_13 import model_description
 from .rumoca_0_9_13.binding_unfold import folded_bindings, unfold
@@ -44,6 +47,10 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 MODELICA_DIR = PACKAGE_DIR / "modelica"
 BUILD_DIR = PACKAGE_DIR / "build"
 RUNTIME_C = PACKAGE_DIR / "runtime" / "cosim_runtime.c"
+SOIL_C = (PACKAGE_DIR / "runtime" / "cosim_soil.c", PACKAGE_DIR / "scm" / "scm.c",
+          PACKAGE_DIR / "scm" / "scm.h")
+"""The soil grid's C files, copied into the FMU of a model with a soil port; scm.c is
+compiled as a translation unit of its own (its static names stay apart from rumoca's)."""
 MODELS = ("SingleWheelRig", "RoverPlant")
 """The plant models of this project, built by ``rover-cosim build-fmu`` without arguments."""
 
@@ -86,8 +93,9 @@ def build_key(unit: CompilationUnit, model: str, rumoca_version: str, gcc_versio
 
 def build_code() -> list[Path]:
     """The files of the build itself (this package's Python, the compiler workarounds in
-    ``rumoca_0_9_13``, the runtime C), hashed into the build key."""
-    return sorted(p for p in PACKAGE_DIR.rglob("*.py") if BUILD_DIR not in p.parents) + [RUNTIME_C]
+    ``rumoca_0_9_13``, the runtime C and the soil grid's C), hashed into the build key."""
+    return (sorted(p for p in PACKAGE_DIR.rglob("*.py") if BUILD_DIR not in p.parents)
+            + [RUNTIME_C, *SOIL_C])
 
 
 def fmu_guid(fmu_path: Path) -> str | None:
@@ -132,26 +140,32 @@ def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str, where: 
     substep_vr = 1 + max(int(v.get("valueReference")) for v in
                          ET.fromstring(generated.model_description).iter("ScalarVariable"))
     try:
+        soil_c = soil_port.c_table(generated.model_description)
         description = model_description.repair(
             generated.model_description, guid=key,
             calculated_parameters=dependents.parameters,
             calculated_starts=dependents.states,
-            declared_outputs=_declared_outputs(generated.dae), substep_vr=substep_vr)
+            declared_outputs=_declared_outputs(generated.dae), substep_vr=substep_vr,
+            runtime_inputs=soil_port.runtime_input_names(generated.model_description))
     except ValueError as err:
         raise BuildError(f"{generated.name}: {err}") from None
+    has_soil = "COSIM_SOIL_WHEELS 0" not in soil_c
     sources = staging / "sources"
     sources.mkdir()
     (staging / "modelDescription.xml").write_text(description)
     (sources / f"{identifier}_rumoca.c").write_text(patch_c_source(generated.c_source, where))
     shutil.copy(RUNTIME_C, sources / RUNTIME_C.name)
+    for path in SOIL_C if has_soil else ():
+        shutil.copy(path, sources / path.name)
     (sources / f"{identifier}_fmu.c").write_text(
         _fmu_c_source(identifier, key, substep_vr, dependents.c_function,
                       algebraic_passes(generated.c_source, where),
-                      _parameter_ranges(description, generated.integers)))
+                      _parameter_ranges(description, generated.integers), soil_c))
     _write_build_info(staging, generated.name, key)
     binaries = staging / "binaries" / "linux64"
     binaries.mkdir(parents=True)
-    _gcc(gcc, sources / f"{identifier}_fmu.c", binaries / f"{identifier}.so", where)
+    units = [sources / f"{identifier}_fmu.c"] + ([sources / "scm.c"] if has_soil else [])
+    _gcc(gcc, units, binaries / f"{identifier}.so", where)
 
 
 _SUBSCRIPTS = re.compile(r"\[[\d,\s]+\]")
@@ -179,7 +193,7 @@ def _parameter_ranges(description: str, integers: frozenset[str]) -> str:
 
 
 def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str,
-                  passes: int, ranges_c: str) -> str:
+                  passes: int, ranges_c: str, soil_c: str) -> str:
     renames = "".join(f"#define {n} rumoca_{n}\n" for n in RENAMED_ENTRY_POINTS)
     undefs = "".join(f"#undef {n}\n" for n in RENAMED_ENTRY_POINTS)
     return (f"/* {identifier}: rumoca's C code with the rover-cosim Co-Simulation runtime.\n"
@@ -190,23 +204,23 @@ def _fmu_c_source(identifier: str, key: str, substep_vr: int, dependents_c: str,
             f'{renames}#include "{identifier}_rumoca.c"\n{undefs}\n'
             f'{dependents_c}\n'
             f'typedef struct {{ fmi2ValueReference vr; const char* name; double min, max; '
-            f'int integer; }} CosimRange;\n{ranges_c}\n#include "cosim_runtime.c"\n')
+            f'int integer; }} CosimRange;\n{ranges_c}\n{soil_c}#include "cosim_runtime.c"\n')
 
 
-def _gcc(gcc: str, source: Path, target: Path, where: str) -> None:
+def _gcc(gcc: str, sources: list[Path], target: Path, where: str) -> None:
     # Every warning fails the build, except three that rumoca 0.9.13's C code raises by
     # design: a local copy of every variable in each function, used or not
     # (unused-variable, unused-but-set-variable in the derived cosim_update_dependents),
     # and its whole support library in every model (unused-function).
     command = [gcc, "-shared", "-fPIC", "-O2", "-std=gnu11", "-Wall", "-Werror",
                "-Wno-unused-variable", "-Wno-unused-but-set-variable", "-Wno-unused-function",
-               "-o", str(target), str(source), "-lm"]
+               "-o", str(target), *map(str, sources), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         detail = "\n".join(result.stderr.strip().splitlines()[:20])
         raise BuildError(f"{where}: rumoca's C code for this model does not compile or raises a "
                          f"warning (often an identifier that clashes with C, such as 'c', or a "
-                         f"function that returns an array); gcc on {source.name} said:\n{detail}")
+                         f"function that returns an array); gcc on {sources[0].name} said:\n{detail}")
 
 
 def _write_build_info(staging: Path, model: str, key: str) -> None:

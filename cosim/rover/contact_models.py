@@ -1,6 +1,7 @@
 """The ``contact_model`` parameter of the rover plants in a scenario: expanded and checked.
 
-Values (both plants): 0 the synthesis model, 1 TerRA, 2 Bekker-Wong. The
+Values (both plants): 0 the synthesis model, 1 TerRA, 2 Bekker-Wong, 3 SCM (the
+FMU runtime's soil grid, docs/scm.md). The
 SingleWheelRig has one ``contact_model``; the RoverPlant one per wheel,
 ``contact_model[1]`` .. ``contact_model[6]`` (wheels in the order of (3.2)),
 which a scenario may give as one value for all wheels or a list of six under
@@ -14,7 +15,7 @@ from typing import Any, Mapping
 
 from ..core.plant_profile import PlantParameterValueError
 
-CONTACT_MODELS = {0: "synthesis", 1: "TerRA", 2: "Bekker-Wong"}
+CONTACT_MODELS = {0: "synthesis", 1: "TerRA", 2: "Bekker-Wong", 3: "SCM"}
 """Values of the plants' ``contact_model`` parameter (RoverPlant: one per wheel)."""
 N_WHEELS = 6
 WHEEL_PARAMETERS = frozenset(f"contact_model[{i}]" for i in range(1, N_WHEELS + 1))

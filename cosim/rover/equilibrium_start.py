@@ -19,9 +19,12 @@ plant then stays at rest. On a slope the rover is in equilibrium normal to the
 ground only: the velocity-based friction (3.85), (3.86) has no static part,
 so the plant creeps downhill from the start, as the synthesis model does.
 
-Contact models (``contact_model[i]``: 0 synthesis, 1 TerRA, 2 Bekker-Wong, any
-mix): the residual is the FMU's own contact law at rest, so the same solve
-serves all three. For TerRA the solve runs with the peak sinkage d_peak at 0,
+Contact models (``contact_model[i]``: 0 synthesis, 1 TerRA, 2 Bekker-Wong, 3 SCM,
+any mix): the residual is the FMU's own contact law at rest, so the same solve
+serves all four. For SCM every residual evaluation initializes a fresh soil grid,
+so the rover is placed on virgin soil, whose nodes yield to the Bekker pressure
+(3.32) under the wheels: the solution is the static sinkage into virgin soil, and
+the first committed sub-step leaves that sinkage as the rut the rover rests in. For TerRA the solve runs with the peak sinkage d_peak at 0,
 where the normal force at rest is the virgin curve k_s*d_eff^k_exp (3.44) (the
 peak in effect is max(d_peak, d_eff)); the result then sets
 ``terra_d_peak_start[i]`` of each TerRA wheel to its equilibrium sinkage, so the
@@ -84,10 +87,11 @@ def equilibrium_parameters(fmu_path: Path, x: float = 0.0, y: float = 0.0, yaw: 
     given.update({"x_start": float(x), "y_start": float(y), "yaw_start": float(yaw)})
     given.update({name: 0.0 for name in PEAK_STARTS})     # the virgin curve during the solve
     with _Evaluator(Path(fmu_path), given) as evaluate:
-        bad = [(i, c) for i, c in enumerate(evaluate.contact_models(raw=True), start=1) if c not in (0, 1, 2)]
+        bad = [(i, c) for i, c in enumerate(evaluate.contact_models(raw=True), start=1)
+               if c not in (0, 1, 2, 3)]
         if bad:
             raise StartError(", ".join(f"contact_model[{i}] = {c:g}" for i, c in bad)
-                             + ": not a contact model (0 synthesis, 1 TerRA, 2 Bekker-Wong)")
+                             + ": not a contact model (0 synthesis, 1 TerRA, 2 Bekker-Wong, 3 SCM)")
         guess = _geometric_guess(evaluate)
         solution, worst = newton(evaluate.residual, guess, tolerance)
         terra = evaluate.contact_models() == 1
@@ -182,14 +186,14 @@ class _Evaluator:
         contact near the solution: m_r*g/(6*k_s) (3.69); TerRA's virgin curve (3.44) solved
         for d; for Bekker-Wong Bekker's rigid-wheel load-sinkage law W = (3 - n)*(k_c +
         b*k_phi)*sqrt(2*r)/3 * d^((2n+1)/2) (the closed-form approximation of (3.35) at
-        rest, within a few % of it)."""
+        rest, within a few % of it), also for SCM on the same soil."""
         names = ["m_total", "g", "k_s", "terra_k_s", "terra_k_exp", "bw_n", "bw_k_c", "bw_k_phi",
                  "b_wheel", "r_wheel"]
         m, g, k_s, t_k_s, t_k_exp, n, k_c, k_phi, b, r = self._parameter_values(names)
         load = m * g / 6
         bekker = (3 - n) * (k_c + b * k_phi) * np.sqrt(2 * r) / 3
         by_model = {0: load / k_s, 1: (load / t_k_s) ** (1 / t_k_exp),
-                    2: (load / bekker) ** (2 / (2 * n + 1))}
+                    2: (load / bekker) ** (2 / (2 * n + 1)), 3: (load / bekker) ** (2 / (2 * n + 1))}
         return np.array([by_model.get(int(c), load / k_s) for c in self.contact_models()])
 
     def values(self, unknowns: np.ndarray) -> dict[str, np.ndarray]:

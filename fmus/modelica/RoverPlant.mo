@@ -85,6 +85,17 @@ model RoverPlant
      names and values of the rig) holds for all wheels. The terms of a model are
      evaluated only for the wheels that use it (noEvent-guarded if-expressions);
      the TerRA states of the other wheels stay at their start values.
+     3  SCM, the 2.5D soil grid of fmus/scm (docs/scm.md) on the soil bw_*,
+        computed by the FMU runtime (rumoca 0.9.13 has no external functions):
+        the model exports each wheel as a rigid body (centre r_wheel above the
+        contact point along the steering axis, drive axis y_ci, its rotation
+        wheel_angle, velocities; scm_centre .. scm_omega, inertial axes) and
+        the runtime writes the soil's force and torque about the centre
+        (scm_force, scm_torque) before each derivative evaluation. The carrier
+        takes that whole wrench (the other laws: the whole contact force), the
+        drive axis its torque about y_ci, the steering axis its torque about
+        z_si in place of the scrub law. F_c_x, F_c_y, F_c_N are the force
+        projected on the rigid terrain's contact frame.
 
      rumoca 0.9.13 rules followed here (all measured): no if-equations, no
      initial equations, no assert() (dropped); every array is defined by one
@@ -185,8 +196,8 @@ model RoverPlant
   parameter Real k_vy(unit="s/m") = 10 "Velocity scaling of the lateral tanh (3.86)";
   parameter Real mu_x(unit="1") = tan(phi_SS) "Longitudinal friction coefficient tan(phi_SS) (3.78)";
   parameter Real mu_y(unit="1") = tan(phi_MS) "Lateral friction coefficient tan(phi_MS) (3.79)";
-  parameter Integer contact_model[6](each min = 0, each max = 2) = {0, 0, 0, 0, 0, 0}
-    "Contact model per wheel: 0 = synthesis spring-damper/tanh model (3.69), (3.85), (3.86); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40) (any other value fails fmi2ExitInitializationMode)";
+  parameter Integer contact_model[6](each min = 0, each max = 3) = {0, 0, 0, 0, 0, 0}
+    "Contact model per wheel: 0 = synthesis spring-damper/tanh model (3.69), (3.85), (3.86); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40); 3 = SCM on the runtime's soil grid (docs/scm.md) (any other value fails fmi2ExitInitializationMode)";
   parameter Real b_wheel(unit="m") = 0.12 "Wheel width (ExoMars wheel), for the soil models";
 
   // ---------------- Soil of the contact models (SoilParameters: TerRA terra_*, Bekker-Wong bw_*), passed to wheel[i]
@@ -204,6 +215,16 @@ model RoverPlant
     each terra_F_ramp = terra_F_ramp, each bw_n = bw_n, each bw_k_c = bw_k_c, each bw_k_phi = bw_k_phi, each bw_coh = bw_coh,
     each bw_phi = bw_phi, each bw_k_j = bw_k_j, each bw_d_damp = bw_d_damp, each bw_v_eps = bw_v_eps,
     each bw_F_ramp = bw_F_ramp) "Contact of each wheel: the law of contact_model[i] with the rover's parameters (m_wheel: a sixth of the rover mass)";
+
+  // ---------------- SCM soil (contact_model[i] = 3): the runtime's grid (fmus/scm, docs/scm.md) on the soil bw_* of
+  // SoilParameters, with the node stiffness and damping of Project Chrono's SCM demos
+  parameter Real scm_cell(unit="m", min = 0.001, max = 0.1) = 0.01 "SCM grid cell";
+  parameter Real scm_K(unit="Pa/m", min = 0) = 2e8 "SCM elastic stiffness K of a node";
+  parameter Real scm_R(unit="Pa.s/m", min = 0) = 3e4 "SCM damping R of a node";
+  parameter Integer scm_grousers(min = 0, max = 100) = 0 "SCM: grousers per wheel (0: smooth rim)";
+  parameter Real scm_grouser_height(unit="m", min = 0, max = 0.1) = 0.01 "SCM: grouser height above the rim";
+  parameter Real scm_grouser_thickness(unit="m", min = 0, max = 0.1) = 0.004 "SCM: grouser thickness";
+  parameter Integer scm_bulldozing(min = 0, max = 1) = 0 "SCM: 1 raises the compacted soil volume at the rut rims";
 
   // ---------------- Terrain z_g(x, y) in the inertial frame
   parameter Integer terrain(min = 0, max = 2) = 0 "Terrain: 0 = flat (z = 0), 1 = kink(s), 2 = kink(s) plus unevenness";
@@ -237,6 +258,25 @@ model RoverPlant
     6.283185307179586*sin(uneven_heading[3])/uneven_wavelength[3], 6.283185307179586*sin(uneven_heading[4])/uneven_wavelength[4],
     6.283185307179586*sin(uneven_heading[5])/uneven_wavelength[5], 6.283185307179586*sin(uneven_heading[6])/uneven_wavelength[6]}
     "y component of the wave vectors";
+  // the initial surface of the SCM grid: z_g as the runtime evaluates it (fmus/runtime/cosim_soil.c), the
+  // kinks tan_0*x + jump_1*L(x - x_1) + jump_2*L(x - x_2) of Terrain.height plus the waves of terrain = 2
+  parameter Real scm_height_t0(unit="1") = 0 "SCM surface: slope tangent before kink 1";
+  parameter Real scm_height_j1(unit="1") = noEvent(if terrain >= 1 then kink_tan else 0) "SCM surface: slope change at kink 1";
+  parameter Real scm_height_x1(unit="m") = kink_position "SCM surface: position of kink 1";
+  parameter Real scm_height_j2(unit="1") = noEvent(if terrain >= 1 then kink2_jump else 0) "SCM surface: slope change at kink 2";
+  parameter Real scm_height_x2(unit="m") = kink2_position "SCM surface: position of kink 2";
+  parameter Real scm_height_w(unit="m") = kink_width "SCM surface: transition length of the kinks";
+  parameter Real scm_wave_amplitude[6](each unit="m") = {
+    noEvent(if terrain == 2 then uneven_amplitude[1] else 0), noEvent(if terrain == 2 then uneven_amplitude[2] else 0),
+    noEvent(if terrain == 2 then uneven_amplitude[3] else 0), noEvent(if terrain == 2 then uneven_amplitude[4] else 0),
+    noEvent(if terrain == 2 then uneven_amplitude[5] else 0), noEvent(if terrain == 2 then uneven_amplitude[6] else 0)}
+    "SCM surface: amplitudes of the unevenness components (0 unless terrain = 2)";
+  parameter Real scm_wave_kx[6](each unit="rad/m") = {uneven_kx[1], uneven_kx[2], uneven_kx[3], uneven_kx[4], uneven_kx[5], uneven_kx[6]}
+    "SCM surface: x components of the wave vectors";
+  parameter Real scm_wave_ky[6](each unit="rad/m") = {uneven_ky[1], uneven_ky[2], uneven_ky[3], uneven_ky[4], uneven_ky[5], uneven_ky[6]}
+    "SCM surface: y components of the wave vectors";
+  parameter Real scm_wave_phase[6](each unit="rad") = {uneven_phase[1], uneven_phase[2], uneven_phase[3], uneven_phase[4], uneven_phase[5], uneven_phase[6]}
+    "SCM surface: phases of the unevenness components";
 
   // ---------------- Start state (static equilibrium: cosim/rover_start.py; the defaults are the flat-ground one)
   parameter Real x_start(unit="m") = 0 "Start position x of the rover frame origin";
@@ -287,6 +327,17 @@ model RoverPlant
   Real j_m[6](each unit="m", each start = 0, each fixed = true) "TerRA shear length j_m, integral of the slip velocity (3.61)";
   Real x_m[6](each unit="m", each start = 0, each fixed = true) "TerRA shear point x_m (3.62)";
   Real s_res[6](each unit="N.m", each start = 0, each fixed = true) "TerRA integrator of the resistance PI law (3.65)";
+  Real wheel_angle[6](each unit="rad", each start = 0, each fixed = true) "Rotation of wheel i about its drive axis, integral of omega (SCM grousers)";
+  // ---------------- SCM soil port: the wheel bodies the runtime's grid sees, the wrench it writes back
+  // (inertial axes, z up; docs/scm.md, "Wiring"). scm_force and scm_torque are filled by the FMU runtime at
+  // every derivative evaluation for the wheels with contact_model[i] = 3; they are not FMI inputs.
+  input Real scm_force[6, 3](each unit="N", each start = 0) "SCM: force of the soil on wheel i, inertial axes (runtime)";
+  input Real scm_torque[6, 3](each unit="N.m", each start = 0) "SCM: torque of the soil on wheel i about its centre, inertial axes (runtime)";
+  Real scm_centre[6, 3](each unit="m") "SCM: centre of wheel i, inertial frame: r_wheel above the contact point along the steering axis";
+  Real scm_axis[6, 3](each unit="1") "SCM: drive (spin) axis y_ci of wheel i, inertial axes";
+  Real scm_angle[6](each unit="rad") "SCM: rotation of wheel i about its drive axis";
+  Real scm_velocity[6, 3](each unit="m/s") "SCM: velocity of the centre of wheel i, inertial axes";
+  Real scm_omega[6, 3](each unit="rad/s") "SCM: angular velocity of wheel i, inertial axes";
 
   // ---------------- Outputs that copy internal variables
   output Real T_drive[6](each unit="N.m") "Actual (limited) drive torques";
@@ -359,6 +410,16 @@ model RoverPlant
   Real force_s[6, 3](each unit="N") "Contact force on the wheel, axes of the non-steered s_i frame";
   Real torque_c[6, 3](each unit="N.m") "Moment of the contact force about the rover frame origin, r_c x F";
   Real tau_c_wheel[6](each unit="N.m") "Bogie joint torque of the contact force of wheel i, lever_c.F (3.7)";
+  Real contact_force_x[6](each unit="N") "Contact force along t_x: the law's (3.85), (3.66), (3.35); SCM's force projected";
+  Real contact_force_N[6](each unit="N") "Contact force along the terrain normal: the law's (3.69), (3.49), (3.35); SCM's force projected";
+  Real wheel_torque[6](each unit="N.m") "Torque of the contact on the drive axis, against the drive (3.27)";
+  // ---------------- SCM wheel bodies in rover axes, and the soil's wrench
+  Real steer_axis_r[6, 3](each unit="1") "Steering axis z_si in rover axes: third column of Q_j";
+  Real spin_axis_r[6, 3](each unit="1") "Drive axis y_ci in rover axes: Q_j*(-sin delta, cos delta, 0)";
+  Real carrier_rate_r[6, 3](each unit="rad/s") "Angular velocity of the bogie carrying wheel i, rover axes: w + qd_b*axis";
+  Real scm_force_r[6, 3](each unit="N") "SCM force on wheel i, rover axes";
+  Real scm_torque_r[6, 3](each unit="N.m") "SCM torque on wheel i about its centre, rover axes";
+  Real soil_moment[6, 3](each unit="N.m") "Moment of the SCM wrench about the contact point beyond r_c x F: T + r_wheel*z_s x F (0 for the other laws)";
 
   // ---------------- Ground inclination in the driving direction, for TerRA (3.54)
   Real terra_sin_alpha[6](each unit="1") "sin(alpha) of the ground inclination in the driving direction (3.54): t_x . inertial e_z";
@@ -403,7 +464,7 @@ model RoverPlant
   Real drive_torque[6](each unit="N.m") "Actual drive torque (Table 5.3 limit)";
   Real steer_wanted[6](each unit="N.m") "Steering torque before the limit: command or PD servo output";
   Real steer_torque[6](each unit="N.m") "Actual steering torque (Table 5.3 limit)";
-  Real scrub_torque[6](each unit="N.m") "Steering resistance torque -T_res_max*tanh(k_delta*delta_dot)";
+  Real scrub_torque[6](each unit="N.m") "Steering resistance torque -T_res_max*tanh(k_delta*delta_dot); on SCM the soil's torque about the steering axis";
 
 equation
   // ---------------- Rover frame (2.14), (3.11), (3.14), (3.25)
@@ -483,11 +544,41 @@ equation
     v_cx[i] = t_x[i, :]*v_c[i, :]; // (3.83)
     v_cy[i] = t_y[i, :]*v_c[i, :];
     v_slip[i] = omega[i]*r_wheel - v_cx[i]; // (3.84)
-    force_y[i] = -wheel[i].normal_force*mu_y*tanh(k_vy*v_cy[i]); // (3.86), for every contact model with its normal force
-    F_r[i, :] = wheel[i].force_x*t_x[i, :] + force_y[i]*t_y[i, :] + wheel[i].normal_force*n_r[i, :];
+    force_y[i] = noEvent(if contact_model[i] == 3 then scm_force_r[i, :]*t_y[i, :]
+      else -wheel[i].normal_force*mu_y*tanh(k_vy*v_cy[i])); // (3.86), for every contact law with its normal force; SCM's own
+    contact_force_x[i] = noEvent(if contact_model[i] == 3 then scm_force_r[i, :]*t_x[i, :] else 1.0*wheel[i].force_x);
+    contact_force_N[i] = noEvent(if contact_model[i] == 3 then scm_force_r[i, :]*n_r[i, :] else 1.0*wheel[i].normal_force);
+    wheel_torque[i] = noEvent(if contact_model[i] == 3 then -scm_torque_r[i, :]*spin_axis_r[i, :] else 1.0*wheel[i].contact_torque);
+    for k in 1:3 loop
+      F_r[i, k] = noEvent(if contact_model[i] == 3 then scm_force_r[i, k]
+        else wheel[i].force_x*t_x[i, k] + force_y[i]*t_y[i, k] + wheel[i].normal_force*n_r[i, k]);
+    end for;
     tilt[i] = atan2(-heading_n[i], normal_steer[i]);
-    torque_c[i, :] = cross(r_c[i, :], F_r[i, :]);
-    tau_c_wheel[i] = lever_c[i, :]*F_r[i, :]; // (3.7)
+    torque_c[i, :] = cross(r_c[i, :], F_r[i, :]) + soil_moment[i, :];
+    tau_c_wheel[i] = lever_c[i, :]*F_r[i, :] + axis_wheel[i, :]*soil_moment[i, :]; // (3.7), with the SCM moment
+  end for;
+
+  // ---------------- SCM soil port: wheel bodies for the runtime's grid, the wrench it returns. The carrier
+  // takes the whole wrench, as it takes the whole contact force of the other laws (the drive and steering
+  // reactions are not modelled, see the header); the drive axis feels the torque about y_ci, the steering
+  // axis the torque about z_si (in place of the scrub law).
+  for j in 1:3 loop
+    steer_axis_r[2*j - 1, :] = {Q[j, 1, 3], Q[j, 2, 3], Q[j, 3, 3]};
+    steer_axis_r[2*j, :] = {Q[j, 1, 3], Q[j, 2, 3], Q[j, 3, 3]};
+    spin_axis_r[2*j - 1, :] = cos_delta[2*j - 1]*{Q[j, 1, 2], Q[j, 2, 2], Q[j, 3, 2]} - sin_delta[2*j - 1]*{Q[j, 1, 1], Q[j, 2, 1], Q[j, 3, 1]};
+    spin_axis_r[2*j, :] = cos_delta[2*j]*{Q[j, 1, 2], Q[j, 2, 2], Q[j, 3, 2]} - sin_delta[2*j]*{Q[j, 1, 1], Q[j, 2, 1], Q[j, 3, 1]};
+  end for;
+  for i in 1:6 loop
+    carrier_rate_r[i, :] = w_r + qd_w[i]*axis_wheel[i, :];
+    scm_centre[i, :] = p_c0[i, :] + r_wheel*(R*steer_axis_r[i, :]);
+    scm_axis[i, :] = R*spin_axis_r[i, :];
+    scm_angle[i] = 1.0*wheel_angle[i];
+    scm_velocity[i, :] = R*(v_c[i, :] + r_wheel*cross(carrier_rate_r[i, :], steer_axis_r[i, :])); // the centre is on the steering axis
+    scm_omega[i, :] = R*(carrier_rate_r[i, :] + delta_dot[i]*steer_axis_r[i, :] + omega[i]*spin_axis_r[i, :]);
+    scm_force_r[i, :] = scm_force[i, :]*R; // rR_0*F = 0R_r'*F
+    scm_torque_r[i, :] = scm_torque[i, :]*R;
+    soil_moment[i, :] = scm_torque_r[i, :] + r_wheel*cross(steer_axis_r[i, :], scm_force_r[i, :]);
+    der(wheel_angle[i]) = 1.0*omega[i];
   end for;
 
   // ---------------- Contact law per wheel (WheelContact: contact_model[i]), fed with d (3.67), d_dot (3.68),
@@ -585,10 +676,11 @@ equation
     drive_wanted[i] = noEvent(if drive_mode == 1 then K_p_drive*(omega_cmd[i] - omega[i]) + K_i_drive*xi_drive[i] else T_drive_cmd[i]);
     drive_torque[i] = RoverActuators.limitedTorque(drive_wanted[i], omega[i], T_drive_max, omega_drive_max);
     der(xi_drive[i]) = noEvent(if drive_mode == 1 and (drive_wanted[i] - drive_torque[i])*(omega_cmd[i] - omega[i]) <= 0 then omega_cmd[i] - omega[i] else 0);
-    I_drive*der(omega[i]) = drive_torque[i] - wheel[i].contact_torque; // (3.27)
+    I_drive*der(omega[i]) = drive_torque[i] - wheel_torque[i]; // (3.27)
     steer_wanted[i] = noEvent(if steer_mode == 1 then K_p_steer*(delta_cmd[i] - delta[i]) - K_d_steer*delta_dot[i] else T_steer_cmd[i]);
     steer_torque[i] = RoverActuators.limitedTorque(steer_wanted[i], delta_dot[i], T_steer_max, rate_steer_max);
-    scrub_torque[i] = -T_res_max*tanh(k_delta*delta_dot[i]);
+    scrub_torque[i] = noEvent(if contact_model[i] == 3 then scm_torque_r[i, :]*steer_axis_r[i, :]
+      else -T_res_max*tanh(k_delta*delta_dot[i]));
     der(delta[i]) = delta_dot[i];
     I_steer*der(delta_dot[i]) = steer_torque[i] + scrub_torque[i]; // (3.28) with the steering resistance
   end for;
@@ -598,8 +690,8 @@ equation
   T_steer = 1.0*steer_torque;
   F_c_y = 1.0*force_y;
   for i in 1:6 loop
-    F_c_x[i] = 1.0*wheel[i].force_x;
-    F_c_N[i] = 1.0*wheel[i].normal_force;
+    F_c_x[i] = 1.0*contact_force_x[i];
+    F_c_N[i] = 1.0*contact_force_N[i];
     sinkage_eff[i] = 1.0*wheel[i].effective_sinkage;
     sinkage_nEff[i] = 1.0*wheel[i].slip_sinkage;
     F_s_x[i] = 1.0*force_s[i, 1];

@@ -12,6 +12,11 @@ model SingleWheelRig
         the contact patch by 16-point Gauss-Legendre; the normal force carries a
         damper bw_d_damp*d_dot so that the wheel settles on the sinkage its load
         gives; the drive axis feels the shear moment (sigma is radial).
+     3  SCM, the 2.5D soil grid of fmus/scm (docs/scm.md) on the soil bw_*,
+        computed by the FMU runtime: the model exports the wheel body
+        (scm_centre .. scm_omega) and the runtime writes the soil's force and
+        torque about the centre (scm_force, scm_torque) before each derivative
+        evaluation; F_x, F_N are that force on the ground's tangent and normal.
      The soil models start with the wheel at rest, its rim h_drop above the
      ground (the drop of Sec. 3.6.3). The five TerRA states stay 0 for the other
      models; the other models' expensive terms are not evaluated.
@@ -85,7 +90,7 @@ model SingleWheelRig
   parameter Real k_vx(unit="s/m") = 10 "Slip-velocity scaling of the longitudinal tanh";
 
   // Contact model selection
-  parameter Integer contact_model(min = 0, max = 2) = 0 "Contact model: 0 = synthesis model (3.67)-(3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40)";
+  parameter Integer contact_model(min = 0, max = 3) = 0 "Contact model: 0 = synthesis model (3.67)-(3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40); 3 = SCM on the runtime's soil grid (docs/scm.md)";
   parameter Real b_wheel(unit="m") = 0.12 "Wheel width (ExoMars wheel), for the soil models";
   parameter Real h_drop(unit="m") = 0.05 "Soil models: height of the rim above the ground at t = 0 (released at rest)";
 
@@ -102,6 +107,15 @@ model SingleWheelRig
     bw_n = bw_n, bw_k_c = bw_k_c, bw_k_phi = bw_k_phi, bw_coh = bw_coh, bw_phi = bw_phi, bw_k_j = bw_k_j, bw_d_damp = bw_d_damp,
     bw_v_eps = bw_v_eps, bw_F_ramp = bw_F_ramp) "Contact of the wheel: the law of contact_model with this rig's parameters";
 
+  // SCM soil (contact_model = 3): the runtime's grid (fmus/scm, docs/scm.md) on the soil bw_*, with the
+  // node stiffness and damping of Project Chrono's SCM demos
+  parameter Real scm_cell(unit="m", min = 0.001, max = 0.1) = 0.01 "SCM grid cell";
+  parameter Real scm_K(unit="Pa/m", min = 0) = 2e8 "SCM elastic stiffness K of a node";
+  parameter Real scm_R(unit="Pa.s/m", min = 0) = 3e4 "SCM damping R of a node";
+  parameter Integer scm_grousers(min = 0, max = 100) = 0 "SCM: grousers (0: smooth rim)";
+  parameter Real scm_grouser_height(unit="m", min = 0, max = 0.1) = 0.01 "SCM: grouser height above the rim";
+  parameter Real scm_grouser_thickness(unit="m", min = 0, max = 0.1) = 0.004 "SCM: grouser thickness";
+  parameter Integer scm_bulldozing(min = 0, max = 1) = 0 "SCM: 1 raises the compacted soil volume at the rut rims";
   // Terrain
   parameter Real alpha_0(unit="rad") = 0 "Slope angle before kink 1";
   parameter Real alpha_1(unit="rad") = 0 "Slope angle between kink 1 and kink 2";
@@ -112,6 +126,13 @@ model SingleWheelRig
   parameter Real tan_alpha_0(unit="1") = tan(alpha_0) "tan(alpha_0), derived";
   parameter Real tan_alpha_1(unit="1") = tan(alpha_1) "tan(alpha_1), derived";
   parameter Real tan_alpha_2(unit="1") = tan(alpha_2) "tan(alpha_2), derived";
+  // the initial surface of the SCM grid: Terrain.height as the runtime evaluates it (fmus/runtime/cosim_soil.c)
+  parameter Real scm_height_t0(unit="1") = tan_alpha_0 "SCM surface: slope tangent before kink 1";
+  parameter Real scm_height_j1(unit="1") = tan_alpha_1 - tan_alpha_0 "SCM surface: slope change at kink 1";
+  parameter Real scm_height_x1(unit="m") = x_kink1 "SCM surface: position of kink 1";
+  parameter Real scm_height_j2(unit="1") = tan_alpha_2 - tan_alpha_1 "SCM surface: slope change at kink 2";
+  parameter Real scm_height_x2(unit="m") = x_kink2 "SCM surface: position of kink 2";
+  parameter Real scm_height_w(unit="m") = w_kink "SCM surface: transition length of the kinks";
 
   // Drive
   parameter Integer drive_mode(min = 0, max = 1) = 0 "Drive mode: 0 = torque input T_cmd, 1 = PI rate servo on omega_cmd";
@@ -153,6 +174,17 @@ model SingleWheelRig
   Real j_m(unit="m", start=0, fixed=true) "TerRA shear length j_m, integral of the slip velocity (3.61)";
   Real x_m(unit="m", start=0, fixed=true) "TerRA shear point x_m (3.62)";
   Real s_res(unit="N.m", start=0, fixed=true) "TerRA integrator of the resistance PI law (3.65)";
+  Real wheel_angle(unit="rad", start=0, fixed=true) "Rotation of the wheel about its axis, integral of omega (SCM grousers)";
+  // SCM soil port (inertial axes, x forward, y along the axle, z up; docs/scm.md, "Wiring"): the wheel
+  // body the runtime's grid sees and the wrench it writes back at every derivative evaluation when
+  // contact_model = 3 (not FMI inputs)
+  input Real scm_force[1, 3](each unit="N", each start = 0) "SCM: force of the soil on the wheel (runtime)";
+  input Real scm_torque[1, 3](each unit="N.m", each start = 0) "SCM: torque of the soil about the wheel centre (runtime)";
+  Real scm_centre[1, 3](each unit="m") "SCM: wheel centre";
+  Real scm_axis[1, 3](each unit="1") "SCM: spin axis";
+  Real scm_angle[1](each unit="rad") "SCM: rotation of the wheel about its axis";
+  Real scm_velocity[1, 3](each unit="m/s") "SCM: velocity of the wheel centre";
+  Real scm_omega[1, 3](each unit="rad/s") "SCM: angular velocity of the wheel";
 
   // Local variables: the dynamics read only these. Each output above is an alias
   // of one of them (rumoca 0.9.13 evaluates outputs before locals and may freeze
@@ -172,6 +204,11 @@ model SingleWheelRig
   Real omega_error(unit="rad/s") "Wheel rate error omega_cmd - omega";
   Real T_selected(unit="N.m") "Drive torque before the actuator limit";
   Real drive_torque(unit="N.m") "Actual (limited) drive torque";
+  Real force_tangent(unit="N") "Contact force along the ground tangent: the law's (3.85), (3.66), (3.35); SCM's projected";
+  Real force_normal(unit="N") "Contact force along the ground normal: the law's (3.69), (3.49), (3.35); SCM's projected";
+  Real force_horizontal(unit="N") "Contact force on the wheel along x";
+  Real force_vertical(unit="N") "Contact force on the wheel along z";
+  Real wheel_torque(unit="N.m") "Torque of the contact on the drive axis, against the drive (3.27)";
 
 equation
   // Terrain under the wheel centre
@@ -205,14 +242,26 @@ equation
   der(x_m) = 1.0*wheel.x_m_rate; // (3.62)
   der(s_res) = 1.0*wheel.s_res_rate; // (3.65)
 
-  // Carriage: tangent (cos beta, sin beta), normal (-sin beta, cos beta)
+  // SCM soil port: the wheel body, and the soil's wrench (contact_model = 3)
+  scm_centre[1, :] = {x, 0, z};
+  scm_axis[1, :] = {0, 1, 0};
+  scm_angle[1] = 1.0*wheel_angle;
+  scm_velocity[1, :] = {vx, 0, vz};
+  scm_omega[1, :] = {0, omega, 0}; // forward rolling turns about +y
+  der(wheel_angle) = 1.0*omega;
+  // Contact force and torque of the selected law: tangent (cos beta, sin beta), normal (-sin beta, cos beta)
+  force_horizontal = noEvent(if contact_model == 3 then 1.0*scm_force[1, 1] else wheel.force_x*cos_beta - wheel.normal_force*sin_beta);
+  force_vertical = noEvent(if contact_model == 3 then 1.0*scm_force[1, 3] else wheel.force_x*sin_beta + wheel.normal_force*cos_beta);
+  force_tangent = noEvent(if contact_model == 3 then scm_force[1, 1]*cos_beta + scm_force[1, 3]*sin_beta else 1.0*wheel.force_x);
+  force_normal = noEvent(if contact_model == 3 then scm_force[1, 3]*cos_beta - scm_force[1, 1]*sin_beta else 1.0*wheel.normal_force);
+  wheel_torque = noEvent(if contact_model == 3 then -scm_torque[1, 2] else 1.0*wheel.contact_torque);
+  // Carriage
   der(x) = vx;
   der(z) = vz;
-  m_load*der(vx) = wheel.force_x*cos_beta - wheel.normal_force*sin_beta - F_resist;
-  m_load*der(vz) = wheel.force_x*sin_beta + wheel.normal_force*cos_beta - m_load*g;
-
+  m_load*der(vx) = force_horizontal - F_resist;
+  m_load*der(vz) = force_vertical - m_load*g;
   // Wheel
-  I_drive*der(omega) = drive_torque - wheel.contact_torque; // (3.27)
+  I_drive*der(omega) = drive_torque - wheel_torque; // (3.27)
 
   // Drive: PI rate servo or torque input, then the actuator limit
   omega_error = omega_cmd - omega;
@@ -225,9 +274,9 @@ equation
   z_ground = 1.0*ground_height;
   beta = 1.0*ground_angle;
   sinkage = 1.0*penetration;
-  F_N = 1.0*wheel.normal_force;
+  F_N = 1.0*force_normal;
   v_sl = 1.0*slip_velocity;
-  F_x = 1.0*wheel.force_x;
+  F_x = 1.0*force_tangent;
   T_drive = 1.0*drive_torque;
   sinkage_eff = 1.0*wheel.effective_sinkage;
   sinkage_nEff = 1.0*wheel.slip_sinkage;

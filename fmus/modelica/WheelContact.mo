@@ -1,5 +1,5 @@
 model WheelContact
-  "Wheel-ground contact of one wheel, three laws chosen by contact_model: 0 synthesis model (3.67)-(3.69), (3.84)-(3.86); 1 TerRA (3.41)-(3.66); 2 Bekker-Wong (3.32)-(3.40). Used by SingleWheelRig (one) and RoverPlant (one per wheel)"
+  "Wheel-ground contact of one wheel, three laws chosen by contact_model: 0 synthesis model (3.67)-(3.69), (3.84)-(3.86); 1 TerRA (3.41)-(3.66); 2 Bekker-Wong (3.32)-(3.40); for 3 (SCM, outside this component) its forces are 0. Used by SingleWheelRig (one) and RoverPlant (one per wheel)"
 
   /* The model that uses it defines the contact kinematics (d, d_dot, v_cx,
      v_slip, omega, tan_incline) and the five TerRA states (d_nEff, d_peak, j_m,
@@ -17,7 +17,7 @@ model WheelContact
      radial) instead of r_wheel*F_x. */
 
   extends SoilParameters;
-  parameter Integer contact_model(min = 0, max = 2) = 0 "Contact law: 0 = synthesis model (3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40)";
+  parameter Integer contact_model(min = 0, max = 3) = 0 "Contact law: 0 = synthesis model (3.69), (3.85); 1 = TerRA (3.41)-(3.66); 2 = Bekker-Wong (3.32)-(3.40); 3 = SCM, computed by the FMU runtime's soil grid (this component's forces are then 0)";
   parameter Units.Length r_wheel = 0.125 "Wheel radius";
   parameter Units.Mass m_wheel = 16.67 "Mass the wheel carries (a sixth of the rover): TerRA's d* (3.52) and damping (3.48)";
   parameter Units.Length b_wheel = 0.12 "Wheel width, for the soil models";
@@ -135,7 +135,7 @@ equation
   // The selected law
   normal_force = noEvent(if contact_model == 1 then terra_F_N
     else if contact_model == 2 then bw_F_N
-    else if d > 0 and k_s*d + k_d*d_dot > 0 then k_s*d + k_d*d_dot else 0); // (3.69), no adhesion; (3.49), (3.35)
+    else if contact_model == 0 and d > 0 and k_s*d + k_d*d_dot > 0 then k_s*d + k_d*d_dot else 0); // (3.69), no adhesion; (3.49), (3.35)
   force_x = noEvent(if contact_model == 1 then terra_F_x
     else if contact_model == 2 then bw_F_x
     else normal_force*mu_x*tanh(k_vx*v_slip)); // (3.85); (3.66), (3.35)

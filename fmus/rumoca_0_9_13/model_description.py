@@ -17,6 +17,8 @@ What is changed, and why (each item fails fmpy's validator or misstates the FMU)
 * rumoca's relation memory (``__pre__.*``) is internal state, not a parameter;
 * ``ModelStructure`` is rebuilt from the variables (rumoca's is incomplete);
 * the runtime's sub-step parameter ``cosim.substep`` is added;
+* the inputs the runtime itself fills (the soil port's wrenches,
+  fmus/soil_port.py) become local variables: they are not ports of the FMU;
 * every unit used is declared in ``UnitDefinitions``.
 
 Units and descriptions are kept as rumoca wrote them.
@@ -34,11 +36,12 @@ SUBSTEP_DEFAULT = 2.5e-4
 
 def repair(xml_text: str, *, guid: str, calculated_parameters: frozenset[str],
            calculated_starts: frozenset[str], declared_outputs: frozenset[str],
-           substep_vr: int) -> str:
+           substep_vr: int, runtime_inputs: frozenset[str] = frozenset()) -> str:
     """The repaired modelDescription.xml text.
 
     ``declared_outputs`` are the variables declared ``output`` in the Modelica
-    source (array names without subscripts).
+    source (array names without subscripts); ``runtime_inputs`` the scalar names of
+    the inputs the runtime writes itself.
     """
     root = ET.fromstring(xml_text)
     root.set("guid", guid)
@@ -50,6 +53,8 @@ def repair(xml_text: str, *, guid: str, calculated_parameters: frozenset[str],
         _fix_variable(var, calculated_parameters, calculated_starts)
         if _SUBSCRIPTS.sub("", var.get("name")) in declared_outputs:
             var.set("causality", "output")
+        if var.get("name").replace(" ", "") in runtime_inputs:
+            _runtime_filled(var)
     _link_derivatives(scalars)
     variables.append(_substep_variable(substep_vr))
     _declare_units(root, list(variables))
@@ -101,6 +106,14 @@ def _fix_variable(var: ET.Element, calculated_parameters: frozenset[str],
         real.attrib.pop("start", None)
     elif start is not None and not _is_number(real.get("start")):
         raise ValueError(f"variable {name}: start value {start!r} is not a number")
+
+
+def _runtime_filled(var: ET.Element) -> None:
+    """An input the runtime writes at every evaluation: a local, calculated variable."""
+    var.set("causality", "local")
+    var.set("variability", "continuous")
+    var.set("initial", "calculated")
+    var[0].attrib.pop("start", None)
 
 
 def _element_start(name: str, start: str) -> str:

@@ -24,11 +24,19 @@
  *   fmi2Instantiate / fmi2FreeInstance / fmi2Reset / fmi2GetReal / fmi2SetReal
  *                     allocate and serve the runtime's own per-instance data.
  *
+ * A model with a soil port (fmus/soil_port.py) gets the SCM soil grid as its
+ * contact_model 3 (cosim_soil.c): each derivative evaluation runs the grid
+ * between the algebraic passes that give the wheel bodies and the derivatives.
+ *
  * Everything else is rumoca's code, unchanged.
  */
 
 #define COSIM_DEFAULT_SUBSTEP 2.5e-4
 #define COSIM_MAX_EVENT_ITERATIONS 100
+
+#if COSIM_SOIL_WHEELS > 0
+#include "cosim_soil.c"
+#endif
 
 typedef struct {
     ModelInstance model;   /* first member: rumoca's functions see a ModelInstance* */
@@ -38,6 +46,9 @@ typedef struct {
     fmi2Boolean next_event_defined;
     double next_event_time;
     const fmi2CallbackFunctions* callbacks;
+#if COSIM_SOIL_WHEELS > 0
+    CosimSoil soil;        /* the SCM grid of the wheels with contact_model 3 */
+#endif
 } CosimInstance;
 
 /* The message is passed as the logger's format, with any '%' doubled: a logger that
@@ -78,11 +89,17 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(
 }
 
 FMI2_EXPORT void fmi2FreeInstance(fmi2Component c) {
+#if COSIM_SOIL_WHEELS > 0
+    if (c) cosim_soil_free(&((CosimInstance*)c)->soil);
+#endif
     free(c);
 }
 
 FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     CosimInstance* ci = (CosimInstance*)c;
+#if COSIM_SOIL_WHEELS > 0
+    cosim_soil_free(&ci->soil);
+#endif
     initialize_defaults(&ci->model);
     ci->model.state = modelInstantiated;
     ci->substep = COSIM_DEFAULT_SUBSTEP;
@@ -129,8 +146,20 @@ FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
 /* Derivatives (and outputs) at the current time and states. rumoca's order of
  * the algebraic equations is not always a dependency order; the build counts
  * the passes of compute_algebraics after which every value the derivatives
- * read is fresh (fmus/evaluation_order.py), and the extra ones run here. */
-static void cosim_derivatives(ModelInstance* m) {
+ * read is fresh (fmus/evaluation_order.py), and the extra ones run here.
+ * With wheels on the SCM grid, a full set of passes first makes the wheel
+ * bodies fresh, the grid's wrenches are written (commit: the evaluation that
+ * ends an accepted sub-step), and a second set makes what they drive fresh. */
+static void cosim_derivatives(CosimInstance* ci, int commit) {
+    ModelInstance* m = &ci->model;
+#if COSIM_SOIL_WHEELS > 0
+    if (ci->soil.terrain) {
+        for (int pass = 0; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
+        cosim_soil_wrenches(&ci->soil, m, commit);
+    }
+#else
+    (void)commit;
+#endif
     for (int pass = 1; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
     compute_derivatives(m);
 }
@@ -146,7 +175,7 @@ static fmi2Status cosim_event_iteration(CosimInstance* ci) {
             ci->next_event_defined = info.nextEventTimeDefined;
             ci->next_event_time = info.nextEventTime;
             rumoca_fmi2EnterContinuousTimeMode(ci);
-            cosim_derivatives(&ci->model);
+            cosim_derivatives(ci, 0);
             return fmi2OK;
         }
     }
@@ -189,22 +218,32 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CosimInstance* ci = (CosimInstance*)c;
     if (cosim_check_ranges(ci) != fmi2OK) return fmi2Error;
     cosim_update_dependents(&ci->model);
-    cosim_derivatives(&ci->model);
+#if COSIM_SOIL_WHEELS > 0
+    char message[256];
+    cosim_soil_free(&ci->soil);
+    if (cosim_soil_create(&ci->soil, &ci->model, message, sizeof message) != 0) {
+        cosim_log_error(ci, message);
+        return fmi2Error;
+    }
+#endif
+    cosim_derivatives(ci, 0);
     fmi2Status s = rumoca_fmi2ExitInitializationMode(c);
     if (s != fmi2OK) return s;
     return cosim_event_iteration(ci);
 }
 
 /* Set time and states, evaluate the derivatives into m->xdot; with stage_only
- * (RK4 stages k2..k4) rumoca's trailing algebraic pass and outputs are skipped. */
-static void cosim_eval(ModelInstance* m, double t, const double* x, int stage_only) {
+ * (RK4 stages k2..k4) rumoca's trailing algebraic pass and outputs are skipped;
+ * commit marks the evaluation that ends an accepted sub-step (the soil grid). */
+static void cosim_eval(CosimInstance* ci, double t, const double* x, int stage_only, int commit) {
+    ModelInstance* m = &ci->model;
 #if N_STATES > 0
     if (x != m->x) memcpy(m->x, x, sizeof(double) * N_STATES);
 #endif
     m->time = t;
     m->dirty_values = 1;
     cosim_stage_only = stage_only;
-    cosim_derivatives(m);
+    cosim_derivatives(ci, commit);
     cosim_stage_only = 0;
 }
 
@@ -220,23 +259,23 @@ static void cosim_rk4_step(CosimInstance* ci, double t, double h) {
         ci->k_sum[i] = m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(m, t + 0.5 * h, stage, 1);                       /* k2 */
+    cosim_eval(ci, t + 0.5 * h, stage, 1, 0);                   /* k2 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(m, t + 0.5 * h, stage, 1);                       /* k3 */
+    cosim_eval(ci, t + 0.5 * h, stage, 1, 0);                   /* k3 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + h * m->xdot[i];
     }
-    cosim_eval(m, t + h, stage, 1);                             /* k4 */
+    cosim_eval(ci, t + h, stage, 1, 0);                         /* k4 */
     for (int i = 0; i < N_STATES; i++) {
         stage[i] = ci->x0[i] + h / 6.0 * (ci->k_sum[i] + m->xdot[i]);
     }
-    cosim_eval(m, t + h, stage, 0);
+    cosim_eval(ci, t + h, stage, 0, 1);
 #else
-    cosim_eval(m, t + h, m->x, 0);
+    cosim_eval(ci, t + h, m->x, 0, 1);
 #endif
 }
 
@@ -257,7 +296,7 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
     const long n_sub = (long)ceil(step / ci->substep - 1e-9);
     const double h = step / (double)n_sub;
     double t = t_start;
-    cosim_eval(&ci->model, t, ci->model.x, 0);   /* inputs may have changed since the last step */
+    cosim_eval(ci, t, ci->model.x, 0, 0);   /* inputs may have changed since the last step */
     for (long k = 0; k < n_sub; k++) {
         double t_next = (k == n_sub - 1) ? t_end : t_start + (double)(k + 1) * h;
         int time_event = ci->next_event_defined && ci->next_event_time <= t_next
@@ -277,6 +316,13 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
             cosim_log_error(ci, "a continuous state became NaN or infinite");
             return fmi2Error;
         }
+#if COSIM_SOIL_WHEELS > 0
+        if (ci->soil.failed) {
+            cosim_log_error(ci, "SCM: a wheel pose was refused by the soil grid (NaN, or a drive "
+                            "axis within 26 deg of the vertical) or memory ran out");
+            return fmi2Error;
+        }
+#endif
     }
     ci->model.time = t_end;
     return fmi2OK;
