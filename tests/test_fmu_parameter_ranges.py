@@ -20,10 +20,14 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy import calloc, free
 
 # Parameter -> (min, max, Integer) as the Modelica sources declare them.
-RIG = {"contact_model": (0, 2, True), "drive_mode": (0, 1, True)}
-ROVER = {**{f"contact_model[{i}]": (0, 2, True) for i in range(1, 7)},
+INF = float("inf")
+SCM = {"scm_cell": (0.001, 0.1, False), "scm_K": (0, INF, False), "scm_R": (0, INF, False),
+       "scm_grousers": (0, 100, True), "scm_grouser_height": (0, 0.1, False),
+       "scm_grouser_thickness": (0, 0.1, False), "scm_bulldozing": (0, 1, True)}
+RIG = {"contact_model": (0, 3, True), "drive_mode": (0, 1, True), **SCM}
+ROVER = {**{f"contact_model[{i}]": (0, 3, True) for i in range(1, 7)},
          "drive_mode": (0, 1, True), "steer_mode": (0, 1, True), "terrain": (0, 2, True),
-         "uneven_seed": (float("-inf"), float("inf"), True)}
+         "uneven_seed": (-INF, INF, True), **SCM}
 
 
 class Master:
@@ -92,10 +96,15 @@ def test_every_ranged_parameter_is_declared(request, plant, expected):
     """The FMU's parameters with a min or max are exactly those listed here (Integer
     ones without a range are checked for whole numbers only)."""
     master = request.getfixturevalue(plant)
-    ranged = {v.name: (float(v.min), float(v.max)) for v in master.description.modelVariables
+    ranged = {v.name: (_bound(v.min, -INF), _bound(v.max, INF))
+              for v in master.description.modelVariables
               if v.causality == "parameter" and (v.min is not None or v.max is not None)
               and v.name != "cosim.substep"}
-    assert ranged == {n: (lo, hi) for n, (lo, hi, _) in expected.items() if hi < float("inf")}
+    assert ranged == {n: (lo, hi) for n, (lo, hi, _) in expected.items() if (lo, hi) != (-INF, INF)}
+
+
+def _bound(value, missing: float) -> float:
+    return missing if value is None else float(value)
 
 
 @pytest.mark.parametrize("plant, expected", [("rig", RIG), ("rover", ROVER)])

@@ -461,9 +461,10 @@ def test_steering_angle_servo_step_settles(rover_plant_fmu):
 
 
 # ---------------------------------------------------------------- interface for further contact models
-@pytest.mark.parametrize("value", [3, -1, 0.5])
-def test_a_contact_model_other_than_0_1_2_fails_initialization(rover_plant_fmu, value):
-    """contact_model is per wheel; 0 (synthesis), 1 (TerRA) and 2 (Bekker-Wong) exist
-    (tests/test_rover_soil.py), anything else is refused at initialization."""
+@pytest.mark.parametrize("value", [4, -1, 0.5])
+def test_a_contact_model_other_than_0_to_3_fails_initialization(rover_plant_fmu, value):
+    """contact_model is per wheel; 0 (synthesis), 1 (TerRA), 2 (Bekker-Wong) and 3 (SCM)
+    exist (tests/test_rover_soil.py, tests/test_scm_plants.py), anything else is refused
+    at initialization."""
     with pytest.raises(PlantError, match=rf"contact_model\[4\] = {value:g}: "):
         FmuPlant(rover_plant_fmu, STEP, {"contact_model[4]": value})

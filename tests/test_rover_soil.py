@@ -208,8 +208,8 @@ def test_mixed_models_drive(rover_plant_fmu):
     assert np.array_equal(d_eff[:, 2:], d[:, 2:]) and np.all(d_nEff[:, 2:] == 0)
 
 
-@pytest.mark.parametrize("value", [3, -1, 2.5])
-def test_a_contact_model_other_than_0_1_2_is_refused(rover_plant_fmu, value):
+@pytest.mark.parametrize("value", [4, -1, 2.5])
+def test_a_contact_model_other_than_0_to_3_is_refused(rover_plant_fmu, value):
     """The FMU refuses it at initialization, naming parameter and value; the equilibrium
     start names it ..."""
     with pytest.raises(PlantError, match=rf"contact_model\[4\] = {value:g}: "):
@@ -230,7 +230,7 @@ def test_the_scenario_sets_the_contact_model_per_wheel(tmp_path, rover_plant_fmu
     parameters = start_parameters(mixed, rover_plant_fmu)
     assert parameters["contact_model[3]"] == 2.0
     assert parameters["terra_d_peak_start[1]"] > 0.02 and parameters["terra_d_peak_start[3]"] == 0.0
-    for override, field, shown in (("3", "contact_model", "3"), ("[1, 1, 3, 1, 1, 1]", "contact_model", "[1, 1, 3, 1, 1, 1]"),
+    for override, field, shown in (("4", "contact_model", "4"), ("[1, 1, 4, 1, 1, 1]", "contact_model", "[1, 1, 4, 1, 1, 1]"),
                                    ("[1, 1]", "contact_model", "[1, 1]")):
         with pytest.raises(ScenarioError) as err:
             load_scenario(nominal, [f"plant.parameters.contact_model={override}"])

@@ -21,10 +21,13 @@ so the plant creeps downhill from the start, as the synthesis model does.
 
 Contact models (``contact_model[i]``: 0 synthesis, 1 TerRA, 2 Bekker-Wong, 3 SCM,
 any mix): the residual is the FMU's own contact law at rest, so the same solve
-serves all four. For SCM every residual evaluation initializes a fresh soil grid,
-so the rover is placed on virgin soil, whose nodes yield to the Bekker pressure
-(3.32) under the wheels: the solution is the static sinkage into virgin soil, and
-the first committed sub-step leaves that sinkage as the rut the rover rests in. For TerRA the solve runs with the peak sinkage d_peak at 0,
+serves all four. SCM wheels are solved with the Bekker-Wong law (3.35) of the same
+soil (the same bw_* parameters and wheel): the grid's force is not smooth in the
+pose (it changes slope wherever a node enters the patch, and grousers step it), so
+Newton cannot reach the tolerance on it, while on virgin flat soil the grid gives
+the static sinkage of (3.35) to 0.05 % at 1 cm and 0.7 % at 2 cm
+(tests/test_scm_plants.py). The rover then settles onto the grid by that
+difference in its first steps. For TerRA the solve runs with the peak sinkage d_peak at 0,
 where the normal force at rest is the virgin curve k_s*d_eff^k_exp (3.44) (the
 peak in effect is max(d_peak, d_eff)); the result then sets
 ``terra_d_peak_start[i]`` of each TerRA wheel to its equilibrium sinkage, so the
@@ -92,6 +95,7 @@ def equilibrium_parameters(fmu_path: Path, x: float = 0.0, y: float = 0.0, yaw: 
         if bad:
             raise StartError(", ".join(f"contact_model[{i}] = {c:g}" for i, c in bad)
                              + ": not a contact model (0 synthesis, 1 TerRA, 2 Bekker-Wong, 3 SCM)")
+        evaluate.replace_scm_by_bekker_wong()
         guess = _geometric_guess(evaluate)
         solution, worst = newton(evaluate.residual, guess, tolerance)
         terra = evaluate.contact_models() == 1
@@ -180,6 +184,11 @@ class _Evaluator:
         """contact_model[1..6] as given (rounded unless ``raw``)."""
         values = np.array(self._parameter_values([f"contact_model[{i}]" for i in range(1, 7)]))
         return values if raw else np.rint(values)
+
+    def replace_scm_by_bekker_wong(self) -> None:
+        """From now on, evaluate the wheels with contact_model 3 (SCM) with 2 (Bekker-Wong)."""
+        scm = [i for i, c in enumerate(self.contact_models(), start=1) if c == 3]
+        self._given = self._given | {f"contact_model[{i}]": 2.0 for i in scm}
 
     def nominal_sinkage(self) -> np.ndarray:
         """Per wheel, the sinkage of its contact model under m_r*g/6, so that the guess is in

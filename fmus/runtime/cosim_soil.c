@@ -90,13 +90,16 @@ static int cosim_soil_create(CosimSoil* soil, ModelInstance* m, char* message, s
     CosimSoilSurface* s = &soil->surface;
     s->t0 = p[COSIM_SOIL_P_T0]; s->j1 = p[COSIM_SOIL_P_J1]; s->x1 = p[COSIM_SOIL_P_X1];
     s->j2 = p[COSIM_SOIL_P_J2]; s->x2 = p[COSIM_SOIL_P_X2]; s->w = p[COSIM_SOIL_P_W];
-    s->n_waves = COSIM_SOIL_WAVES;
+    s->n_waves = 0;   /* the components of non-zero amplitude */
 #if COSIM_SOIL_WAVES > 0
     for (int k = 0; k < COSIM_SOIL_WAVES; k++) {
-        s->amplitude[k] = cosim_soil_value(m, cosim_soil_vr_wave_amplitude[k]);
-        s->kx[k] = cosim_soil_value(m, cosim_soil_vr_wave_kx[k]);
-        s->ky[k] = cosim_soil_value(m, cosim_soil_vr_wave_ky[k]);
-        s->phase[k] = cosim_soil_value(m, cosim_soil_vr_wave_phase[k]);
+        double a = cosim_soil_value(m, cosim_soil_vr_wave_amplitude[k]);
+        if (a == 0) continue;
+        s->amplitude[s->n_waves] = a;
+        s->kx[s->n_waves] = cosim_soil_value(m, cosim_soil_vr_wave_kx[k]);
+        s->ky[s->n_waves] = cosim_soil_value(m, cosim_soil_vr_wave_ky[k]);
+        s->phase[s->n_waves] = cosim_soil_value(m, cosim_soil_vr_wave_phase[k]);
+        s->n_waves++;
     }
 #endif
     scm_config c = scm_config_default();

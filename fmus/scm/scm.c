@@ -50,9 +50,25 @@ typedef struct pending {
 
 typedef struct int_list { int* v; int n, cap; } int_list;
 
+/* Memo of the initial heights of a height callback: tiles of SCM_TILE x SCM_TILE
+ * nodes in a hash map keyed by the tile index, allocated on first use, each
+ * height computed on first use (NaN until then). h0 is a pure function of the
+ * node, so filling the memo (also from scm_evaluate, through this separately
+ * allocated struct) changes no result; it saves the callback's libm calls on
+ * every visit of a footprint node. Out of memory, the callback is called. */
+#define SCM_TILE 32
+typedef struct height_tile { int ti, tj; double h0[SCM_TILE * SCM_TILE]; } height_tile;
+typedef struct height_memo {
+    height_tile** slots;           /* open addressing, NULL empty           */
+    unsigned mask;
+    int count;
+    height_tile* last;             /* the tile of the previous lookup       */
+} height_memo;
+
 struct scm_terrain {
     scm_config cfg;
     double* heights;               /* copy of cfg.height_array or NULL     */
+    height_memo* memo;             /* initial heights of cfg.height_fn     */
     node* nodes;
     int n_nodes, cap_nodes;
     int* table;                    /* open addressing, -1 empty            */
@@ -97,11 +113,66 @@ static int find_node(const scm_terrain* T, int i, int j) {
     }
 }
 
+static int floor_div(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+static int memo_grow(height_memo* M) {
+    unsigned cap = M->slots ? 2 * (M->mask + 1) : 64;
+    height_tile** slots = calloc(cap, sizeof *slots);
+    if (!slots) return SCM_ERR_NOMEM;
+    for (unsigned k = 0; M->slots && k <= M->mask; k++) {
+        height_tile* t = M->slots[k];
+        if (!t) continue;
+        unsigned h = hash_ij(t->ti, t->tj, cap - 1);
+        while (slots[h]) h = (h + 1) & (cap - 1);
+        slots[h] = t;
+    }
+    free(M->slots);
+    M->slots = slots;
+    M->mask = cap - 1;
+    return SCM_OK;
+}
+
+/* The tile holding tile index (ti, tj), created if new; NULL out of memory. */
+static height_tile* memo_tile(height_memo* M, int ti, int tj) {
+    if (M->last && M->last->ti == ti && M->last->tj == tj) return M->last;
+    if (M->slots) {
+        for (unsigned h = hash_ij(ti, tj, M->mask); M->slots[h]; h = (h + 1) & M->mask) {
+            if (M->slots[h]->ti == ti && M->slots[h]->tj == tj) return M->last = M->slots[h];
+        }
+    }
+    if ((!M->slots || 2 * (unsigned)(M->count + 1) > M->mask + 1) && memo_grow(M) != SCM_OK)
+        return NULL;
+    height_tile* t = malloc(sizeof *t);
+    if (!t) return NULL;
+    t->ti = ti;
+    t->tj = tj;
+    for (int k = 0; k < SCM_TILE * SCM_TILE; k++) t->h0[k] = NAN;
+    unsigned h = hash_ij(ti, tj, M->mask);
+    while (M->slots[h]) h = (h + 1) & M->mask;
+    M->slots[h] = t;
+    M->count++;
+    return M->last = t;
+}
+
+static void memo_free(height_memo* M) {
+    if (!M) return;
+    for (unsigned k = 0; M->slots && k <= M->mask; k++) free(M->slots[k]);
+    free(M->slots);
+    free(M);
+}
+
 static double initial_height(const scm_terrain* T, int i, int j) {
     const scm_config* c = &T->cfg;
-    if (c->height_fn)
-        return c->height_fn(c->x_origin + i * c->cell, c->y_origin + j * c->cell,
-                            c->height_user);
+    if (c->height_fn) {
+        int ti = floor_div(i, SCM_TILE), tj = floor_div(j, SCM_TILE);
+        height_tile* t = T->memo ? memo_tile(T->memo, ti, tj) : NULL;
+        double* h = t ? &t->h0[(j - tj * SCM_TILE) * SCM_TILE + (i - ti * SCM_TILE)] : NULL;
+        if (h && !isnan(*h)) return *h;
+        double value = c->height_fn(c->x_origin + i * c->cell, c->y_origin + j * c->cell,
+                                    c->height_user);
+        if (h) *h = value;
+        return value;
+    }
     int a = i - c->i0, b = j - c->j0;
     a = a < 0 ? 0 : (a >= c->nx ? c->nx - 1 : a);
     b = b < 0 ? 0 : (b >= c->ny ? c->ny - 1 : b);
@@ -453,7 +524,10 @@ scm_terrain* scm_create(const scm_config* cfg) {
     scm_terrain* T = calloc(1, sizeof *T);
     if (!T) return NULL;
     T->cfg = *cfg;
-    if (!cfg->height_fn) {
+    if (cfg->height_fn) {
+        T->memo = calloc(1, sizeof *T->memo);
+        if (!T->memo) { scm_destroy(T); return NULL; }
+    } else {
         size_t n = (size_t)cfg->nx * (size_t)cfg->ny;
         T->heights = malloc(sizeof(double) * n);
         if (!T->heights) { scm_destroy(T); return NULL; }
@@ -472,6 +546,7 @@ scm_terrain* scm_create(const scm_config* cfg) {
 void scm_destroy(scm_terrain* T) {
     if (!T) return;
     free(T->heights);
+    memo_free(T->memo);
     free(T->nodes);
     free(T->table);
     free(T->wheels);
