@@ -91,11 +91,30 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
                                                            ProgressLine(timer) if progress else None))
         finally:
             link.close()
+            soil_nodes = write_soil_surface(plant, out_dir)
+    if soil_nodes:
+        record["soil_nodes"] = soil_nodes
     record.update(status=status, reason=reason, last_tick=last_tick, rows=recorder.rows,
                   timing=timer.summary() | {"overruns": pacer.overruns if pacer else 0})
     write_run_json(out_dir, record)
     exit_code = 0 if status == "completed" else 130 if reason == "interrupted" else 1
     return RunOutcome(out_dir, status, reason, last_tick, exit_code)
+
+
+SOIL_FILE = "soil.parquet"
+
+
+def write_soil_surface(plant: FmuPlant, out_dir: Path) -> int:
+    """``soil.parquet`` in ``out_dir``: the soil grid's touched nodes at the end of the run
+    (x, y, h0, surface; m, inertial), when the plant has wheels on the SCM grid. Returns
+    the number of nodes written (0: no file)."""
+    soil = plant.soil_surface()
+    if not soil or not len(soil["x"]):
+        return 0
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    pq.write_table(pa.table(soil), Path(out_dir) / SOIL_FILE)
+    return len(soil["x"])
 
 
 def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, timer: TickTimer,

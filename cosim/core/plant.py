@@ -134,7 +134,8 @@ class FmuPlant:
         """Advance from ``t = tick*dt`` to ``(tick+1)*dt``."""
         status = self._do_step(self._component, tick * self.step_size, self.step_size, 1)
         if status != 0:
-            raise PlantError(f"fmi2DoStep failed at tick {tick} (status {status})"
+            said = f": {self._log[-1]}" if self._log else ""
+            raise PlantError(f"fmi2DoStep failed at tick {tick} (status {status}){said}"
                              f"{self._non_finite()}")
 
     def _non_finite(self) -> str:
@@ -142,6 +143,23 @@ class FmuPlant:
         values = self.get(self.output_names)
         bad = [n for n, v in zip(self.output_names, values) if not np.isfinite(v)]
         return f"; not finite: {', '.join(bad)}" if bad else ""
+
+    def soil_surface(self) -> dict[str, np.ndarray] | None:
+        """The deformed soil of a plant on the SCM grid (docs/scm.md): per touched node its
+        inertial ``x``, ``y``, the initial surface ``h0`` and the ``surface`` now (m). None
+        for an FMU without a soil grid (its runtime lacks ``cosim_soil_surface_nodes``, a
+        function outside FMI), empty arrays if no wheel is on the grid."""
+        try:
+            nodes = self._fmu.dll.cosim_soil_surface_nodes
+        except AttributeError:
+            return None
+        nodes.restype = ctypes.c_int
+        pointer = ctypes.POINTER(ctypes.c_double)
+        nodes.argtypes = [ctypes.c_void_p, ctypes.c_int] + [pointer] * 4
+        count = nodes(self._component, 0, None, None, None, None)
+        columns = {name: np.empty(count) for name in ("x", "y", "h0", "surface")}
+        nodes(self._component, count, *(c.ctypes.data_as(pointer) for c in columns.values()))
+        return columns
 
     def close(self) -> None:
         self._fmu.terminate()

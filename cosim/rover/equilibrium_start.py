@@ -21,13 +21,15 @@ so the plant creeps downhill from the start, as the synthesis model does.
 
 Contact models (``contact_model[i]``: 0 synthesis, 1 TerRA, 2 Bekker-Wong, 3 SCM,
 any mix): the residual is the FMU's own contact law at rest, so the same solve
-serves all four. SCM wheels are solved with the Bekker-Wong law (3.35) of the same
-soil (the same bw_* parameters and wheel): the grid's force is not smooth in the
-pose (it changes slope wherever a node enters the patch, and grousers step it), so
-Newton cannot reach the tolerance on it, while on virgin flat soil the grid gives
-the static sinkage of (3.35) to 0.05 % at 1 cm and 0.7 % at 2 cm
-(tests/test_scm_plants.py). The rover then settles onto the grid by that
-difference in its first steps. For TerRA the solve runs with the peak sinkage d_peak at 0,
+serves all four. For SCM every residual evaluation initializes a fresh grid, so
+the rover is placed into virgin soil whose nodes yield to the Bekker pressure
+(3.32): the solution is the static sinkage into virgin soil (that of the
+symmetric patch of (3.35), not the rolling wheel's front patch of the Bekker-Wong
+law, which needs half again as deep a rut), and the first committed sub-step
+leaves it as the rut the rover rests in. The solve runs with smooth rims
+(scm_grousers = 0): grousers step the force as they cross nodes, and Newton does
+not converge on it (0.49 N residual on the high_fidelity scenario's start);
+with grousers the rover then settles by their height in its first steps. For TerRA the solve runs with the peak sinkage d_peak at 0,
 where the normal force at rest is the virgin curve k_s*d_eff^k_exp (3.44) (the
 peak in effect is max(d_peak, d_eff)); the result then sets
 ``terra_d_peak_start[i]`` of each TerRA wheel to its equilibrium sinkage, so the
@@ -95,7 +97,7 @@ def equilibrium_parameters(fmu_path: Path, x: float = 0.0, y: float = 0.0, yaw: 
         if bad:
             raise StartError(", ".join(f"contact_model[{i}] = {c:g}" for i, c in bad)
                              + ": not a contact model (0 synthesis, 1 TerRA, 2 Bekker-Wong, 3 SCM)")
-        evaluate.replace_scm_by_bekker_wong()
+        evaluate.smooth_rims()
         guess = _geometric_guess(evaluate)
         solution, worst = newton(evaluate.residual, guess, tolerance)
         terra = evaluate.contact_models() == 1
@@ -185,10 +187,9 @@ class _Evaluator:
         values = np.array(self._parameter_values([f"contact_model[{i}]" for i in range(1, 7)]))
         return values if raw else np.rint(values)
 
-    def replace_scm_by_bekker_wong(self) -> None:
-        """From now on, evaluate the wheels with contact_model 3 (SCM) with 2 (Bekker-Wong)."""
-        scm = [i for i, c in enumerate(self.contact_models(), start=1) if c == 3]
-        self._given = self._given | {f"contact_model[{i}]": 2.0 for i in scm}
+    def smooth_rims(self) -> None:
+        """From now on, evaluate SCM wheels without grousers."""
+        self._given = self._given | {"scm_grousers": 0.0}
 
     def nominal_sinkage(self) -> np.ndarray:
         """Per wheel, the sinkage of its contact model under m_r*g/6, so that the guess is in

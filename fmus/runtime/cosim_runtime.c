@@ -229,7 +229,14 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     cosim_derivatives(ci, 0);
     fmi2Status s = rumoca_fmi2ExitInitializationMode(c);
     if (s != fmi2OK) return s;
-    return cosim_event_iteration(ci);
+    s = cosim_event_iteration(ci);
+#if COSIM_SOIL_WHEELS > 0
+    if (s == fmi2OK && ci->soil.failed) {
+        cosim_log_error(ci, COSIM_SOIL_REFUSED);
+        return fmi2Error;
+    }
+#endif
+    return s;
 }
 
 /* Set time and states, evaluate the derivatives into m->xdot; with stage_only
@@ -318,8 +325,7 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
         }
 #if COSIM_SOIL_WHEELS > 0
         if (ci->soil.failed) {
-            cosim_log_error(ci, "SCM: a wheel pose was refused by the soil grid (NaN, or a drive "
-                            "axis within 26 deg of the vertical) or memory ran out");
+            cosim_log_error(ci, COSIM_SOIL_REFUSED);
             return fmi2Error;
         }
 #endif
@@ -327,3 +333,13 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
     ci->model.time = t_end;
     return fmi2OK;
 }
+
+#if COSIM_SOIL_WHEELS > 0
+/* Not an FMI function: the soil grid's stored nodes after (or during) a run, for the
+ * terrain top view of a report (cosim/core/plant.py FmuPlant.soil_surface). Arguments
+ * and result as cosim_soil_surface (cosim_soil.c). */
+FMI2_EXPORT int cosim_soil_surface_nodes(fmi2Component c, int capacity, double* x, double* y,
+                                         double* h0, double* surface) {
+    return cosim_soil_surface(&((CosimInstance*)c)->soil, capacity, x, y, h0, surface);
+}
+#endif

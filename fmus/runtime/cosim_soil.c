@@ -25,6 +25,9 @@
 
 #include "scm.h"
 
+#define COSIM_SOIL_REFUSED "SCM: a wheel pose was refused by the soil grid (NaN, or a drive " \
+                           "axis within 26 deg of the vertical) or memory ran out"
+
 enum {   /* order of fmus/soil_port.py PARAMETERS */
     COSIM_SOIL_P_CELL, COSIM_SOIL_P_K, COSIM_SOIL_P_R, COSIM_SOIL_P_GROUSERS,
     COSIM_SOIL_P_GROUSER_HEIGHT, COSIM_SOIL_P_GROUSER_THICKNESS, COSIM_SOIL_P_BULLDOZING,
@@ -50,6 +53,7 @@ typedef struct {
     scm_wheel_state state[COSIM_SOIL_WHEELS];
     scm_wrench wrench[COSIM_SOIL_WHEELS];
     CosimSoilSurface surface;
+    double cell;                        /* grid spacing [m]; node (i, j) at (i cell, j cell) */
     int failed;                         /* an SCM call failed: fmi2DoStep reports it */
 } CosimSoil;
 
@@ -103,7 +107,7 @@ static int cosim_soil_create(CosimSoil* soil, ModelInstance* m, char* message, s
     }
 #endif
     scm_config c = scm_config_default();
-    c.cell = p[COSIM_SOIL_P_CELL];
+    c.cell = soil->cell = p[COSIM_SOIL_P_CELL];
     c.soil.k_phi = p[COSIM_SOIL_P_K_PHI];
     c.soil.k_c = p[COSIM_SOIL_P_K_C];
     c.soil.n = p[COSIM_SOIL_P_N];
@@ -176,4 +180,24 @@ static void cosim_soil_wrenches(CosimSoil* soil, ModelInstance* m, int commit) {
             set_real_by_vr(m, cosim_soil_vr_torque[3 * i + a], soil->wrench[k].torque[a]);
         }
     }
+}
+
+/* Copy the grid's stored (touched) nodes: inertial x, y [m], the initial surface h0
+ * and the unloaded surface now, h_ref - s_pl [m]. Returns the number of stored nodes
+ * (0 without a grid); copies at most capacity of them. */
+static int cosim_soil_surface(const CosimSoil* soil, int capacity, double* x, double* y,
+                              double* h0, double* surface) {
+    if (!soil->terrain) return 0;
+    int count = scm_node_count(soil->terrain);
+    double cell = soil->cell;   /* scm_config_default(): node (0, 0) at the origin */
+    for (int k = 0; k < count && k < capacity; k++) {
+        int i, j;
+        double h_ref, s_pl;
+        scm_node_at(soil->terrain, k, &i, &j);
+        scm_node(soil->terrain, i, j, &h0[k], &h_ref, &s_pl, NULL);
+        x[k] = i * cell;
+        y[k] = j * cell;
+        surface[k] = h_ref - s_pl;
+    }
+    return count;
 }
