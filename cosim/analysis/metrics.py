@@ -31,7 +31,11 @@ Per segment (keys of ``metrics["segments"][label]``, units in ``metrics["units"]
 - actuator energy: integral of |T omega| (drive, wheel rate) and
   |T delta_dot| (steering) of the actual torques;
 - wheel slip: mean |slip_velocity| and mean |slip ratio|, with the slip ratio
-  s = v_slip / max(|omega r|, |v_x|) and v_x = omega r - v_slip (3.84).
+  s = v_slip / max(|omega r|, |v_x|) and v_x = omega r - v_slip (3.84);
+- contact angles (the plant's ``contact_angle``: the tilt of the terrain
+  normal from the steering axis about the axle, Figure 1.5a): RMS and 95th
+  percentile of |angle| per wheel and over all wheels, so that a reader can
+  judge how "prevalently non-zero" (Section 5.3.2) a terrain's angles are.
 
 Per run (``metrics["end"]``): the steering angles at the last tick.
 Metrics whose columns a run lacks (ICR has no ``atc2.*`` columns, no torque
@@ -91,6 +95,8 @@ UNITS = {
     "E_drive": "J", "E_steer": "J", "E_drive_wheel": "J", "E_steer_wheel": "J",
     "slip_velocity.mean_abs": "m/s", "slip_velocity.mean_abs_wheel": "m/s",
     "slip_ratio.mean_abs": "1", "slip_ratio.mean_abs_wheel": "1",
+    "contact_angle.rms": "deg", "contact_angle.rms_wheel": "deg",
+    "contact_angle.p95": "deg", "contact_angle.p95_wheel": "deg",
     "delta_end": "deg", "delta_end_mean": "deg", "delta_end_min": "deg", "delta_end_max": "deg",
 }
 
@@ -345,6 +351,14 @@ def _slip_metrics(slip: np.ndarray, ratio: np.ndarray | None, m: np.ndarray) -> 
     return out
 
 
+def _contact_angle_metrics(angle: np.ndarray, m: np.ndarray) -> dict:
+    a = np.rad2deg(np.abs(angle[m]))
+    return {"contact_angle.rms": float(np.sqrt(np.mean(a ** 2))),
+            "contact_angle.rms_wheel": np.sqrt(np.mean(a ** 2, axis=0)).tolist(),
+            "contact_angle.p95": float(np.percentile(a, 95)),
+            "contact_angle.p95_wheel": np.percentile(a, 95, axis=0).tolist()}
+
+
 # --- assembly ---------------------------------------------------------------------------------
 
 class _PerTick:
@@ -361,6 +375,9 @@ class _PerTick:
         self._steering(frame, dt)
         self._actuators(frame, record)
         self._slip(frame, record)
+        cols = wheel_columns("contact_angle")
+        self.contact_angle = frame[cols].to_numpy() if has(frame, cols) else None
+        self._note(self.contact_angle is not None, "contact angles: no contact_angle columns")
 
     def _note(self, ok: bool, what: str) -> None:
         if not ok:
@@ -418,6 +435,8 @@ class _PerTick:
         out |= _energy_metrics(self.power, m, dt)
         if self.slip is not None:
             out |= _slip_metrics(self.slip, self.ratio, m)
+        if self.contact_angle is not None and m.any():
+            out |= _contact_angle_metrics(self.contact_angle, m)
         return out
 
 
@@ -426,7 +445,7 @@ def metric_columns() -> list[str]:
     cols = [c for _, meas, ref, _ in CHANNELS for c in (meas, ref)]
     for prefix, terms, channels, _ in COMMAND_TERMS.values():
         cols += [f"{prefix}.{t}.{c}" for t in terms for c in channels]
-    for name in ("F_c_x", "F_c_y", "F_c_N", "delta", "slip_velocity", "omega"):
+    for name in ("F_c_x", "F_c_y", "F_c_N", "delta", "slip_velocity", "omega", "contact_angle"):
         cols += wheel_columns(name)
     for names in ACTUATORS.values():
         for name in names[:3]:

@@ -31,6 +31,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.transforms import blended_transform_factory
 
+from ..core.orchestrator import SOIL_FILE
 from . import metrics as mx
 
 PALETTE = ("tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink",
@@ -187,6 +188,7 @@ class Section:
     text: str
     images: list[tuple[str, str]] = dataclasses.field(default_factory=list)
     notes: list[str] = dataclasses.field(default_factory=list)
+    optional: bool = False    # left out of the page when no run has its data
 
 
 class Context:
@@ -520,9 +522,54 @@ def _states_figure(ctx: Context, run: RunView, f: pd.DataFrame) -> Figure:
     return fig
 
 
+def soil_raster(soil: pd.DataFrame, cell: float) -> tuple[np.ndarray, tuple[float, float, float, float]]:
+    """The rut depth h0 - surface (m) of the touched nodes on their grid, NaN elsewhere,
+    and its extent (x0, x1, y0, y1) for ``imshow`` (node centres on the cell centres)."""
+    i = np.rint(soil["x"].to_numpy() / cell).astype(int)
+    j = np.rint(soil["y"].to_numpy() / cell).astype(int)
+    raster = np.full((j.max() - j.min() + 1, i.max() - i.min() + 1), np.nan)
+    raster[j - j.min(), i - i.min()] = (soil["h0"] - soil["surface"]).to_numpy()
+    half = 0.5 * cell
+    return raster, (i.min() * cell - half, i.max() * cell + half, j.min() * cell - half, j.max() * cell + half)
+
+
+def fig_terrain(ctx: Context) -> Section:
+    """Top view of the soil after an SCM run: the ruts the wheels left, and the path."""
+    s = Section("5.13", "Terrain after the run: ruts on the SCM soil",
+                "Top view of the soil grid's touched nodes at the end of each run on SCM (contact "
+                "model 3): the depth of the surface below the initial one, h0 - (h_ref - s_pl), "
+                "in mm (negative: soil raised by bulldozing), with the path of the rover frame "
+                "origin r_0. Where wheels ran in each other's ruts (multi-pass) the rut is deeper. "
+                "Runs without a soil grid are not drawn.", optional=True)
+    for run in ctx.runs:
+        path = run.dir / SOIL_FILE
+        if not path.exists():
+            continue
+        soil = pd.read_parquet(path)
+        cell = mx.plant_parameter(run.record, "scm_cell", 0.01)
+        raster, extent = soil_raster(soil, cell)
+        fig, axes = new_figure(1, 1, 10.0, 7.0)
+        ax = axes[0, 0]
+        image = ax.imshow(raster * 1e3, origin="lower", extent=extent, cmap="viridis",
+                          interpolation="nearest")
+        fig.colorbar(image, ax=ax, label="rut depth h0 - surface (mm)", shrink=0.8)
+        f = run.frame(["r_0[1]", "r_0[2]"], None)
+        if mx.has(f, ["r_0[1]", "r_0[2]"]):
+            ax.plot(f["r_0[1]"], f["r_0[2]"], color="white", lw=1.0, label="path of r_0")
+            _phase_points(ax, f, run.phases)
+            ax.legend(loc="best")
+        ax.set_xlabel("x (m), inertial")
+        ax.set_ylabel("y (m), inertial")
+        ax.set_aspect("equal")
+        depth = raster[np.isfinite(raster)]
+        s.images.append((f"{run.label}: {len(soil)} nodes touched at {cell * 100:g} cm, rut depth "
+                         f"mean {depth.mean() * 1e3:.1f} mm, max {depth.max() * 1e3:.1f} mm", png(fig)))
+    return s
+
+
 FIGURES: tuple[Callable[[Context], Section], ...] = (
     fig_path, fig_velocity, fig_command_terms, fig_wheel_forces, fig_traction, fig_torques, fig_rho,
-    fig_wheel_states)
+    fig_wheel_states, fig_terrain)
 
 
 # --- the metrics table ------------------------------------------------------------------------
@@ -577,6 +624,9 @@ HEADLINE = (
     Row("steering energy ∫|T dδ/dt|", "J", "eval", "E_steer"),
     Row("mean |slip velocity|", "mm/s", "eval", "slip_velocity.mean_abs", 1e3),
     Row("mean |slip ratio|", "%", "eval", "slip_ratio.mean_abs", 100),
+    Row("contact angle RMS per wheel", "deg", "eval", "contact_angle.rms_wheel", 1.0,
+        "\"prevalently non-zero\" on its uneven ground (high fidelity, Section 5.3.2)"),
+    Row("contact angle |·| 95th percentile per wheel", "deg", "eval", "contact_angle.p95_wheel"),
 )
 SEGMENT_NAMES = {"eval": "window", "turn": "turn", "end": "end of run"}
 
@@ -758,7 +808,7 @@ def build_report(run_dirs: list[Path], out_dir: Path, zoom: tuple[float, float] 
     """
     runs = load_runs(run_dirs, zoom)
     ctx = Context(runs, zoom)
-    sections = [_draw(figure, ctx) for figure in FIGURES]
+    sections = [s for s in (_draw(figure, ctx) for figure in FIGURES) if s.images or not s.optional]
     skipped = "".join(f"<li>{_esc(r.label)}: {_esc(', '.join(r.metrics['skipped']))}</li>"
                       for r in runs if r.metrics and r.metrics["skipped"])
     page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_esc(title)}</title>"
