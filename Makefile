@@ -37,6 +37,7 @@ bench: fmus
 	$(BIN)/python benchmarks/bench_controllers.py
 	$(BIN)/python benchmarks/bench_compiled.py
 	$(BIN)/python benchmarks/bench_scm.py
+	$(BIN)/python benchmarks/bench_scm_plant.py
 
 clean:
 	rm -rf $(VENV) fmus/build

@@ -23,7 +23,8 @@ from fmpy import calloc, free
 INF = float("inf")
 SCM = {"scm_cell": (0.001, 0.1, False), "scm_K": (0, INF, False), "scm_R": (0, INF, False),
        "scm_grousers": (0, 100, True), "scm_grouser_height": (0, 0.1, False),
-       "scm_grouser_thickness": (0, 0.1, False), "scm_bulldozing": (0, 1, True)}
+       "scm_grouser_thickness": (0, 0.1, False), "scm_bulldozing": (0, 1, True),
+       "scm_coupling": (0, 1, True)}
 RIG = {"contact_model": (0, 3, True), "drive_mode": (0, 1, True), **SCM}
 ROVER = {**{f"contact_model[{i}]": (0, 3, True) for i in range(1, 7)},
          "drive_mode": (0, 1, True), "steer_mode": (0, 1, True), "terrain": (0, 2, True),

@@ -225,6 +225,7 @@ model RoverPlant
   parameter Real scm_grouser_height(unit="m", min = 0, max = 0.1) = 0.01 "SCM: grouser height above the rim";
   parameter Real scm_grouser_thickness(unit="m", min = 0, max = 0.1) = 0.004 "SCM: grouser thickness";
   parameter Integer scm_bulldozing(min = 0, max = 1) = 0 "SCM: 1 raises the compacted soil volume at the rut rims";
+  parameter Integer scm_coupling(min = 0, max = 1) = 0 "SCM: 0 = the grid at every RK4 stage; 1 = once per sub-step, held over its stages (zero-order hold, about 3 times cheaper)";
 
   // ---------------- Terrain z_g(x, y) in the inertial frame
   parameter Integer terrain(min = 0, max = 2) = 0 "Terrain: 0 = flat (z = 0), 1 = kink(s), 2 = kink(s) plus unevenness";

@@ -116,6 +116,7 @@ model SingleWheelRig
   parameter Real scm_grouser_height(unit="m", min = 0, max = 0.1) = 0.01 "SCM: grouser height above the rim";
   parameter Real scm_grouser_thickness(unit="m", min = 0, max = 0.1) = 0.004 "SCM: grouser thickness";
   parameter Integer scm_bulldozing(min = 0, max = 1) = 0 "SCM: 1 raises the compacted soil volume at the rut rims";
+  parameter Integer scm_coupling(min = 0, max = 1) = 0 "SCM: 0 = the grid at every RK4 stage; 1 = once per sub-step, held over its stages (zero-order hold, about 3 times cheaper)";
   // Terrain
   parameter Real alpha_0(unit="rad") = 0 "Slope angle before kink 1";
   parameter Real alpha_1(unit="rad") = 0 "Slope angle between kink 1 and kink 2";

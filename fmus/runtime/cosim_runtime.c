@@ -34,6 +34,14 @@
 #define COSIM_DEFAULT_SUBSTEP 2.5e-4
 #define COSIM_MAX_EVENT_ITERATIONS 100
 
+/* What the soil grid does in a derivative evaluation (cosim_soil.c). */
+typedef enum {
+    COSIM_SOIL_KEEP,      /* the state is the one of the grid's last call: its wrenches stand */
+    COSIM_SOIL_EVALUATE,  /* a fresh grid (initialization): evaluate */
+    COSIM_SOIL_STAGE,     /* an RK4 stage k2..k4: evaluate, or hold with scm_coupling = 1 */
+    COSIM_SOIL_COMMIT     /* the end of an accepted sub-step: commit */
+} CosimSoilCall;
+
 #if COSIM_SOIL_WHEELS > 0
 #include "cosim_soil.c"
 #endif
@@ -147,18 +155,18 @@ FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
  * the algebraic equations is not always a dependency order; the build counts
  * the passes of compute_algebraics after which every value the derivatives
  * read is fresh (fmus/evaluation_order.py), and the extra ones run here.
- * With wheels on the SCM grid, a full set of passes first makes the wheel
- * bodies fresh, the grid's wrenches are written (commit: the evaluation that
- * ends an accepted sub-step), and a second set makes what they drive fresh. */
-static void cosim_derivatives(CosimInstance* ci, int commit) {
+ * When the soil grid is called (soil: see CosimSoilCall), a full set of passes
+ * first makes the wheel bodies fresh, the grid's wrenches are written, and a
+ * second set makes what they drive fresh. */
+static void cosim_derivatives(CosimInstance* ci, CosimSoilCall soil) {
     ModelInstance* m = &ci->model;
 #if COSIM_SOIL_WHEELS > 0
-    if (ci->soil.terrain) {
+    if (ci->soil.terrain && cosim_soil_calls(&ci->soil, soil)) {
         for (int pass = 0; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
-        cosim_soil_wrenches(&ci->soil, m, commit);
+        cosim_soil_wrenches(&ci->soil, m, soil == COSIM_SOIL_COMMIT);
     }
 #else
-    (void)commit;
+    (void)soil;
 #endif
     for (int pass = 1; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
     compute_derivatives(m);
@@ -175,7 +183,7 @@ static fmi2Status cosim_event_iteration(CosimInstance* ci) {
             ci->next_event_defined = info.nextEventTimeDefined;
             ci->next_event_time = info.nextEventTime;
             rumoca_fmi2EnterContinuousTimeMode(ci);
-            cosim_derivatives(ci, 0);
+            cosim_derivatives(ci, COSIM_SOIL_KEEP);
             return fmi2OK;
         }
     }
@@ -226,7 +234,7 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         return fmi2Error;
     }
 #endif
-    cosim_derivatives(ci, 0);
+    cosim_derivatives(ci, COSIM_SOIL_EVALUATE);
     fmi2Status s = rumoca_fmi2ExitInitializationMode(c);
     if (s != fmi2OK) return s;
     s = cosim_event_iteration(ci);
@@ -241,8 +249,9 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 
 /* Set time and states, evaluate the derivatives into m->xdot; with stage_only
  * (RK4 stages k2..k4) rumoca's trailing algebraic pass and outputs are skipped;
- * commit marks the evaluation that ends an accepted sub-step (the soil grid). */
-static void cosim_eval(CosimInstance* ci, double t, const double* x, int stage_only, int commit) {
+ * soil says what the soil grid does. */
+static void cosim_eval(CosimInstance* ci, double t, const double* x, int stage_only,
+                       CosimSoilCall soil) {
     ModelInstance* m = &ci->model;
 #if N_STATES > 0
     if (x != m->x) memcpy(m->x, x, sizeof(double) * N_STATES);
@@ -250,7 +259,7 @@ static void cosim_eval(CosimInstance* ci, double t, const double* x, int stage_o
     m->time = t;
     m->dirty_values = 1;
     cosim_stage_only = stage_only;
-    cosim_derivatives(ci, commit);
+    cosim_derivatives(ci, soil);
     cosim_stage_only = 0;
 }
 
@@ -266,23 +275,23 @@ static void cosim_rk4_step(CosimInstance* ci, double t, double h) {
         ci->k_sum[i] = m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(ci, t + 0.5 * h, stage, 1, 0);                   /* k2 */
+    cosim_eval(ci, t + 0.5 * h, stage, 1, COSIM_SOIL_STAGE);   /* k2 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(ci, t + 0.5 * h, stage, 1, 0);                   /* k3 */
+    cosim_eval(ci, t + 0.5 * h, stage, 1, COSIM_SOIL_STAGE);   /* k3 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + h * m->xdot[i];
     }
-    cosim_eval(ci, t + h, stage, 1, 0);                         /* k4 */
+    cosim_eval(ci, t + h, stage, 1, COSIM_SOIL_STAGE);         /* k4 */
     for (int i = 0; i < N_STATES; i++) {
         stage[i] = ci->x0[i] + h / 6.0 * (ci->k_sum[i] + m->xdot[i]);
     }
-    cosim_eval(ci, t + h, stage, 0, 1);
+    cosim_eval(ci, t + h, stage, 0, COSIM_SOIL_COMMIT);
 #else
-    cosim_eval(ci, t + h, m->x, 0, 1);
+    cosim_eval(ci, t + h, m->x, 0, COSIM_SOIL_COMMIT);
 #endif
 }
 
@@ -303,7 +312,7 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
     const long n_sub = (long)ceil(step / ci->substep - 1e-9);
     const double h = step / (double)n_sub;
     double t = t_start;
-    cosim_eval(ci, t, ci->model.x, 0, 0);   /* inputs may have changed since the last step */
+    cosim_eval(ci, t, ci->model.x, 0, COSIM_SOIL_KEEP);   /* inputs may have changed since the last step */
     for (long k = 0; k < n_sub; k++) {
         double t_next = (k == n_sub - 1) ? t_end : t_start + (double)(k + 1) * h;
         int time_event = ci->next_event_defined && ci->next_event_time <= t_next

@@ -10,11 +10,15 @@
  * and torque about its centre, and writes them into the model's scm_force and
  * scm_torque before the derivatives are computed.
  *
- * RK4 contract (scm.h): the stages only evaluate; the final evaluation of an
- * accepted sub-step commits (plastic sinkage, shear displacement, bulldozing)
- * and takes the wrenches the commit returns, so a sub-step costs three
- * evaluations and one commit. Event iterations and the evaluation at the
- * start of fmi2DoStep evaluate at the committed time.
+ * RK4 contract (scm.h): the final evaluation of an accepted sub-step commits
+ * (plastic sinkage, shear displacement, bulldozing) and takes the wrenches the
+ * commit returns; they are the soil's wrenches at the sub-step's end, so the
+ * next sub-step's k1, the event iterations and the evaluation at the start of
+ * fmi2DoStep (all at that state) keep them. The stages k2..k4 evaluate the grid
+ * (scm_coupling = 0: three evaluations and one commit per sub-step, the soil
+ * integrated as part of RK4) or hold the wrenches of the sub-step's start
+ * (scm_coupling = 1: one commit per sub-step, the soil coupled by a zero-order
+ * hold over the sub-step as Project Chrono's SCM couples it over its step).
  *
  * The grid is created in fmi2ExitInitializationMode (parameters are final
  * there) when at least one wheel has contact_model = 3, freed by fmi2Reset and
@@ -34,7 +38,7 @@ enum {   /* order of fmus/soil_port.py PARAMETERS */
     COSIM_SOIL_P_RADIUS, COSIM_SOIL_P_WIDTH, COSIM_SOIL_P_K_C, COSIM_SOIL_P_K_PHI,
     COSIM_SOIL_P_N, COSIM_SOIL_P_COHESION, COSIM_SOIL_P_PHI, COSIM_SOIL_P_K_J,
     COSIM_SOIL_P_T0, COSIM_SOIL_P_J1, COSIM_SOIL_P_X1, COSIM_SOIL_P_J2, COSIM_SOIL_P_X2,
-    COSIM_SOIL_P_W, COSIM_SOIL_N_PARAMETERS
+    COSIM_SOIL_P_W, COSIM_SOIL_P_COUPLING, COSIM_SOIL_N_PARAMETERS
 };
 
 typedef struct {
@@ -54,6 +58,7 @@ typedef struct {
     scm_wrench wrench[COSIM_SOIL_WHEELS];
     CosimSoilSurface surface;
     double cell;                        /* grid spacing [m]; node (i, j) at (i cell, j cell) */
+    int hold;                           /* scm_coupling = 1: the stages hold the wrenches */
     int failed;                         /* an SCM call failed: fmi2DoStep reports it */
 } CosimSoil;
 
@@ -108,6 +113,7 @@ static int cosim_soil_create(CosimSoil* soil, ModelInstance* m, char* message, s
 #endif
     scm_config c = scm_config_default();
     c.cell = soil->cell = p[COSIM_SOIL_P_CELL];
+    soil->hold = p[COSIM_SOIL_P_COUPLING] == 1;
     c.soil.k_phi = p[COSIM_SOIL_P_K_PHI];
     c.soil.k_c = p[COSIM_SOIL_P_K_C];
     c.soil.n = p[COSIM_SOIL_P_N];
@@ -144,6 +150,12 @@ static void cosim_soil_free(CosimSoil* soil) {
     if (soil->terrain) scm_destroy(soil->terrain);
     soil->terrain = NULL;
     soil->n = 0;
+}
+
+/* Whether the grid is called for this evaluation (else the model's wrenches stand). */
+static int cosim_soil_calls(const CosimSoil* soil, CosimSoilCall call) {
+    return call == COSIM_SOIL_EVALUATE || call == COSIM_SOIL_COMMIT
+           || (call == COSIM_SOIL_STAGE && !soil->hold);
 }
 
 static void cosim_soil_read_body(ModelInstance* m, int i, scm_wheel_state* s) {

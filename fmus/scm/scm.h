@@ -53,8 +53,10 @@
  *
  * CONTRACT FOR RK4 (and any multi-stage integrator):
  *   scm_evaluate() is a pure function of the committed soil state and its
- *   arguments: it reads the terrain, never writes it (const), allocates
- *   nothing, and may be called any number of times at any stage point. Its
+ *   arguments: it reads the terrain, never writes its soil state (const;
+ *   it only fills the memo of the initial heights of a height callback, a
+ *   pure function of the node), and may be called any number of times at
+ *   any stage point. Its
  *   plastic flow is a trial only, its shear displacement the trial
  *     j_trial = j_committed + v_slip,t * (t - t_committed).
  *   scm_commit() is called once at the end of each accepted (sub-)step with
