@@ -13,6 +13,7 @@ specific to the compiler version)::
     runtime/cosim_runtime.c      RK4 fmi2DoStep with sub-step parameter, events, range checks
     soil_port + runtime/cosim_soil.c  the SCM grid (scm/) as contact_model 3, for a model
                                  with a soil port
+    heightmap_port + runtime/cosim_heightmap.c  a user's height map as terrain 3
     gcc                          one shared object, zipped with sources into <Model>.fmu
 
 An FMU is rebuilt only when its key changes: a SHA-256 over the Modelica
@@ -33,7 +34,7 @@ import zipfile
 from pathlib import Path
 
 from . import toolchain
-from . import soil_port
+from . import heightmap_port, soil_port
 from .build_error import BuildError
 from .rumoca_0_9_13 import model_description
 from .rumoca_0_9_13.binding_unfold import folded_bindings, unfold
@@ -49,6 +50,7 @@ BUILD_DIR = PACKAGE_DIR / "build"
 RUNTIME_C = PACKAGE_DIR / "runtime" / "cosim_runtime.c"
 SOIL_C = (PACKAGE_DIR / "runtime" / "cosim_soil.c", PACKAGE_DIR / "scm" / "scm.c",
           PACKAGE_DIR / "scm" / "scm.h")
+MAP_C = PACKAGE_DIR / "runtime" / "cosim_heightmap.c"
 """The soil grid's C files, copied into the FMU of a model with a soil port; scm.c is
 compiled as a translation unit of its own (its static names stay apart from rumoca's)."""
 MODELS = ("SingleWheelRig", "RoverPlant")
@@ -95,7 +97,7 @@ def build_code() -> list[Path]:
     """The files of the build itself (this package's Python, the compiler workarounds in
     ``rumoca_0_9_13``, the runtime C and the soil grid's C), hashed into the build key."""
     return (sorted(p for p in PACKAGE_DIR.rglob("*.py") if BUILD_DIR not in p.parents)
-            + [RUNTIME_C, *SOIL_C])
+            + [RUNTIME_C, MAP_C, *SOIL_C])
 
 
 def fmu_guid(fmu_path: Path) -> str | None:
@@ -140,22 +142,25 @@ def _stage(staging: Path, generated: GeneratedModel, key: str, gcc: str, where: 
     substep_vr = 1 + max(int(v.get("valueReference")) for v in
                          ET.fromstring(generated.model_description).iter("ScalarVariable"))
     try:
-        soil_c = soil_port.c_table(generated.model_description)
+        soil_c = (soil_port.c_table(generated.model_description)
+                  + heightmap_port.c_table(generated.model_description))
         description = model_description.repair(
             generated.model_description, guid=key,
             calculated_parameters=dependents.parameters,
             calculated_starts=dependents.states,
             declared_outputs=_declared_outputs(generated.dae), substep_vr=substep_vr,
-            runtime_inputs=soil_port.runtime_input_names(generated.model_description))
+            runtime_inputs=soil_port.runtime_input_names(generated.model_description)
+            | heightmap_port.runtime_input_names(generated.model_description))
     except ValueError as err:
         raise BuildError(f"{generated.name}: {err}") from None
     has_soil = "COSIM_SOIL_WHEELS 0" not in soil_c
+    has_map = "COSIM_MAP_WHEELS 0" not in soil_c
     sources = staging / "sources"
     sources.mkdir()
     (staging / "modelDescription.xml").write_text(description)
     (sources / f"{identifier}_rumoca.c").write_text(patch_c_source(generated.c_source, where))
     shutil.copy(RUNTIME_C, sources / RUNTIME_C.name)
-    for path in SOIL_C if has_soil else ():
+    for path in (SOIL_C if has_soil else ()) + ((MAP_C,) if has_soil or has_map else ()):
         shutil.copy(path, sources / path.name)
     (sources / f"{identifier}_fmu.c").write_text(
         _fmu_c_source(identifier, key, substep_vr, dependents.c_function,

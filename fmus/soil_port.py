@@ -44,7 +44,8 @@ _INDEXED = re.compile(r"^(?P<base>[A-Za-z_]\w*)\[(?P<index>[\d,\s]+)\]$")
 
 
 class SoilPortError(ValueError):
-    """A model declares part of the soil port, or declares it inconsistently."""
+    """A model declares part of a runtime port (soil, heightmap), or declares it
+    inconsistently."""
 
 
 def runtime_input_names(description_xml: str) -> frozenset[str]:
@@ -86,7 +87,8 @@ def _array(name: str, values: list[int]) -> str:
 
 def _require(vr: dict[str, int], name: str) -> int:
     if name not in vr:
-        raise SoilPortError(f"the model declares scm_force but not {name} (docs/scm.md, 'Wiring')")
+        raise SoilPortError(f"the model declares part of a runtime port but not {name} "
+                            "(fmus/soil_port.py, fmus/heightmap_port.py)")
     return vr[name]
 
 

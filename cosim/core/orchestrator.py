@@ -14,10 +14,12 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt_
 from pathlib import Path
+from typing import Mapping
 
 from controller import registry
 
 from . import handshake
+from .heightmap import RESOURCE as HEIGHTMAP_RESOURCE
 from .controller_link import ControllerLink
 from .lockstep import Lockstep
 from .observer import LoopObserver
@@ -61,9 +63,10 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     record = {"scenario": scenario.model_dump(mode="json"), "scenario_file": scenario_file,
               "transport": transport, "status": "running", "reason": "", "last_tick": -1,
               "ticks_planned": scenario.n_ticks, "metrics": {}}
-    parameters = start_parameters(scenario, fmu_path)
+    resources = plant_resources(scenario)
+    parameters = start_parameters(scenario, fmu_path, resources)
     record["plant_parameters"] = parameters
-    with FmuPlant(fmu_path, scenario.step_size, parameters) as plant:
+    with FmuPlant(fmu_path, scenario.step_size, parameters, resources=resources) as plant:
         record.update(provenance(fmu_path, plant.guid))
         write_run_json(out_dir, record)
         link = None
@@ -125,12 +128,22 @@ def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, timer: Tick
     return tuple(o for o in (pacer, recorder, timer, progress) if o is not None)
 
 
-def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
-    """The scenario's plant parameters (its seed in the plant profile's seed parameter), those
-    the controller needs set over them, and the start values of the start pose when there is
-    one (the plant profile's start state)."""
+def plant_resources(scenario: Scenario) -> dict[str, bytes]:
+    """Files for the plant FMU's resources: the scenario's height map, if it has one."""
+    heightmap = scenario.plant.heightmap
+    return {} if heightmap is None else {HEIGHTMAP_RESOURCE: heightmap.load().to_resource()}
+
+
+def start_parameters(scenario: Scenario, fmu_path: Path,
+                     resources: Mapping[str, bytes] | None = None) -> dict[str, float]:
+    """The scenario's plant parameters (its seed in the plant profile's seed parameter, the
+    profile's height-map parameters if it has a height map), those the controller needs set
+    over them, and the start values of the start pose when there is one (the plant
+    profile's start state, which sees the plant's ``resources``)."""
     profile = plant_profile(scenario.plant.model)
     parameters = dict(scenario.plant.parameters)
+    if scenario.plant.heightmap is not None:
+        parameters.update(profile.heightmap_parameters)
     if profile.seed_parameter is not None:
         parameters.setdefault(profile.seed_parameter, float(scenario.seed))
     parameters.update(registry.controller_class(scenario.controller.name).plant_parameters)
@@ -138,7 +151,8 @@ def start_parameters(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
     if start is None:
         return parameters
     try:
-        return profile.start_state(fmu_path, start.x, start.y, start.yaw, parameters)
+        return profile.start_state(fmu_path, start.x, start.y, start.yaw, parameters,
+                                   resources=resources)
     except KeyError as err:
         raise PlantParameterError(f"{Path(fmu_path).name} has no parameter {err} "
                                   "(plant.parameters)") from None

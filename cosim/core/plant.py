@@ -42,7 +42,9 @@ class FmuPlant:
 
     def __init__(self, fmu_path: Path, step_size: float = 1e-3,
                  parameters: Mapping[str, float] | None = None,
-                 instance_name: str = "plant"):
+                 instance_name: str = "plant", resources: Mapping[str, bytes] | None = None):
+        """``resources``: files (name -> bytes) written into the FMU's resources directory
+        before it is instantiated, e.g. a height map (``cosim.core.heightmap``)."""
         self.fmu_path = Path(fmu_path)
         self.step_size = float(step_size)
         description = read_model_description(str(fmu_path))
@@ -59,7 +61,7 @@ class FmuPlant:
         self._commands = _RealPort([])
         parameters = dict(parameters or {})
         self._check_parameters(parameters)
-        self._unzipped = extract(str(fmu_path))
+        self._unzipped = extract_with_resources(fmu_path, resources)
         self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=description.coSimulation.modelIdentifier,
                               instanceName=instance_name)
@@ -171,6 +173,18 @@ class FmuPlant:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def extract_with_resources(fmu_path: Path, resources: Mapping[str, bytes] | None = None) -> str:
+    """fmpy's ``extract`` of the FMU into a new directory, with ``resources`` (name -> bytes)
+    added to its ``resources`` directory; the directory's path."""
+    unzipped = extract(str(fmu_path))
+    if resources:
+        folder = Path(unzipped) / "resources"
+        folder.mkdir(exist_ok=True)
+        for name, data in resources.items():
+            (folder / name).write_bytes(data)
+    return unzipped
 
 
 def _logging_callbacks(log: list[str]):

@@ -12,7 +12,11 @@ plant model adds is a ``PlantProfile``, looked up by the scenario's
 * ``start_state``: ``(fmu_path, x, y, yaw, parameters) -> parameters`` with the
   start values that put the plant at rest at the scenario's ``plant.start``
   pose; raises ``PlantStartError`` when there is none. A plant without it
-  refuses a start pose.
+  refuses a start pose. It takes the plant's resources (``resources=``, see
+  below) as a keyword;
+* ``heightmap_parameters``: the FMU parameters that make the plant take its
+  terrain from the height map the orchestrator puts into its resources
+  (``cosim.core.heightmap.RESOURCE``); None: the plant takes no height map.
 
 Profiles register through the entry-point group ``rover_cosim.plant_profiles``
 (``ModelName = "module:PROFILE"``, the project's own in ``pyproject.toml``),
@@ -30,8 +34,9 @@ from typing import Any, Callable, Mapping
 
 ENTRY_POINT_GROUP = "rover_cosim.plant_profiles"
 
-StartState = Callable[[Path, float, float, float, Mapping[str, float]], dict[str, float]]
-"""``(fmu_path, x, y, yaw, parameters) -> parameters`` plus the start values at rest."""
+StartState = Callable[..., dict[str, float]]
+"""``(fmu_path, x, y, yaw, parameters, resources=None) -> parameters`` plus the start values
+at rest; ``resources`` maps file names to the bytes put into the FMU's resources."""
 
 
 class PlantParameterValueError(ValueError):
@@ -51,6 +56,7 @@ class PlantProfile:
     seed_parameter: str | None = None
     expand_parameters: Callable[[Mapping[str, Any]], dict[str, Any]] = dict
     start_state: StartState | None = None
+    heightmap_parameters: Mapping[str, float] | None = None
 
 
 @functools.cache
@@ -61,6 +67,12 @@ def _profiles() -> dict[str, PlantProfile]:
 def plant_profile(model: str) -> PlantProfile:
     """The profile registered for the plant model ``model``, else the default one."""
     return _profiles().get(model, PlantProfile())
+
+
+def models_with_heightmap() -> tuple[str, ...]:
+    """The plant models whose profile takes a height map, sorted."""
+    return tuple(sorted(model for model, profile in _profiles().items()
+                        if profile.heightmap_parameters is not None))
 
 
 def models_with_start_state() -> tuple[str, ...]:

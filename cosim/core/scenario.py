@@ -21,7 +21,9 @@ from pydantic_core import PydanticCustomError
 from controller import registry
 from controller.parameters import ControllerParameterError, validate_parameters
 
-from .plant_profile import PlantParameterValueError, models_with_start_state, plant_profile
+from .heightmap import Heightmap, HeightmapError, load_heightmap, read_heights
+from .plant_profile import (PlantParameterValueError, models_with_heightmap, models_with_start_state,
+                            plant_profile)
 
 
 class ScenarioError(ValueError):
@@ -39,6 +41,28 @@ class StartPose(_Strict):
     yaw: float = Field(0.0, description="rad, yaw angle")
 
 
+class HeightmapConfig(_Strict):
+    """A user's terrain height map (cosim.core.heightmap): element [j, i] at
+    (origin[0] + i cell, origin[1] + j cell), height offset + scale * value."""
+    file: str = Field(description=".npy array or 16-bit grey PNG; relative to the scenario file")
+    cell: float = Field(gt=0, description="m, spacing of the elements")
+    origin: tuple[float, float] = Field((0.0, 0.0), description="m, inertial x, y of element [0, 0]")
+    scale: float = Field(1.0, description="m per unit of the file's values")
+    offset: float = Field(0.0, description="m, added to every height")
+
+    @field_validator("file")
+    @classmethod
+    def _readable(cls, value: str) -> str:
+        try:
+            read_heights(Path(value))
+        except HeightmapError as err:
+            raise ValueError(str(err)) from None
+        return value
+
+    def load(self) -> Heightmap:
+        return load_heightmap(Path(self.file), self.cell, self.origin, self.scale, self.offset)
+
+
 class PlantConfig(_Strict):
     model: str = Field(description="plant model name, built from fmus/modelica")
     parameters: dict[str, float] = Field(
@@ -47,6 +71,8 @@ class PlantConfig(_Strict):
                     "expands and checks them (cosim.core.plant_profile)")
     start: StartPose | None = Field(None, description="start pose, the start state solved by the "
                                     "plant's profile")
+    heightmap: HeightmapConfig | None = Field(None, description="the terrain as a height map, for "
+                                              "plants whose profile takes one")
 
     @field_validator("parameters", mode="before")
     @classmethod
@@ -60,6 +86,13 @@ class PlantConfig(_Strict):
         except PlantParameterValueError as err:
             raise PydanticCustomError("plant_parameter", "{message}", {
                 "name": err.name, "value": err.value, "message": err.message}) from None
+
+    @model_validator(mode="after")
+    def _heightmap_needs_a_plant_that_takes_one(self) -> "PlantConfig":
+        if self.heightmap is not None and plant_profile(self.model).heightmap_parameters is None:
+            raise ValueError(f"plant.heightmap applies to {', '.join(models_with_heightmap())}, "
+                             f"not {self.model}")
+        return self
 
     @model_validator(mode="after")
     def _start_needs_a_start_state(self) -> "PlantConfig":
@@ -185,10 +218,18 @@ def load_scenario(path: Path, overrides: list[str] = (), controller: str | None 
             else {"name": controller}
     for override in overrides:
         _apply_override(path, raw, override)
+    _resolve_heightmap_file(path, raw)
     try:
         return Scenario.model_validate(raw)
     except ValidationError as err:
         raise ScenarioError("\n".join(_error_line(path, e) for e in err.errors())) from None
+
+
+def _resolve_heightmap_file(path: Path, raw: dict) -> None:
+    """``plant.heightmap.file`` relative to the scenario file's directory."""
+    heightmap = raw.get("plant", {}).get("heightmap") if isinstance(raw.get("plant"), dict) else None
+    if isinstance(heightmap, dict) and isinstance(heightmap.get("file"), str):
+        heightmap["file"] = str(path.parent / heightmap["file"])
 
 
 def _error_line(path: Path, error: dict) -> str:

@@ -55,11 +55,12 @@ from pathlib import Path
 from typing import Mapping
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from controller.rover_level import rpy_matrix  # 0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)
 
+from ..core.plant import extract_with_resources
 from ..core.plant_profile import PlantStartError
 
 #: the start parameters this module computes, in the order of the unknowns
@@ -81,17 +82,19 @@ class StartError(PlantStartError):
 
 def equilibrium_parameters(fmu_path: Path, x: float = 0.0, y: float = 0.0, yaw: float = 0.0,
                            parameters: Mapping[str, float] | None = None,
-                           tolerance: float = 1e-9) -> dict[str, float]:
+                           tolerance: float = 1e-9,
+                           resources: Mapping[str, bytes] | None = None) -> dict[str, float]:
     """``parameters`` plus the start pose (x, y, yaw) and the equilibrium start values.
 
-    The result is what ``FmuPlant(fmu_path, dt, result)`` needs to start at rest.
+    The result is what ``FmuPlant(fmu_path, dt, result, resources=resources)`` needs to
+    start at rest; ``resources`` are the files of the FMU's resources (a height map).
     ``tolerance`` (N, N m) bounds the residual forces; 1e-9 N moves the rover
     by about 1e-15 m on its 6e5 N/m of contact stiffness.
     """
     given = dict(parameters or {})
     given.update({"x_start": float(x), "y_start": float(y), "yaw_start": float(yaw)})
     given.update({name: 0.0 for name in PEAK_STARTS})     # the virgin curve during the solve
-    with _Evaluator(Path(fmu_path), given) as evaluate:
+    with _Evaluator(Path(fmu_path), given, resources) as evaluate:
         bad = [(i, c) for i, c in enumerate(evaluate.contact_models(raw=True), start=1)
                if c not in (0, 1, 2, 3)]
         if bad:
@@ -161,14 +164,15 @@ def _geometric_guess(evaluate: "_Evaluator") -> np.ndarray:
 class _Evaluator:
     """One FMU instance, re-initialized for every candidate start state."""
 
-    def __init__(self, fmu_path: Path, given: dict[str, float]):
+    def __init__(self, fmu_path: Path, given: dict[str, float],
+                 resources: Mapping[str, bytes] | None = None):
         description = read_model_description(str(fmu_path))
         self._vr = {v.name: v.valueReference for v in description.modelVariables}
         unknown = sorted(set(given) - set(self._vr))
         if unknown:
             raise KeyError(f"{fmu_path.name} has no parameter(s) {', '.join(unknown)}")
         self._given = given
-        self._unzipped = extract(str(fmu_path))
+        self._unzipped = extract_with_resources(fmu_path, resources)
         self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=description.coSimulation.modelIdentifier,
                               instanceName="rover_start")

@@ -8,9 +8,9 @@ from .contact_models import rover_plant_parameters, single_wheel_rig_parameters
 from .equilibrium_start import equilibrium_parameters
 
 ROVER_PLANT = PlantProfile(seed_parameter="uneven_seed", expand_parameters=rover_plant_parameters,
-                           start_state=equilibrium_parameters)
+                           start_state=equilibrium_parameters, heightmap_parameters={"terrain": 3.0})
 """RoverPlant: the seed sets the uneven terrain, ``contact_model`` per wheel, the
-equilibrium start (``cosim.rover.equilibrium_start``)."""
+equilibrium start (``cosim.rover.equilibrium_start``), ``terrain = 3`` takes the height map."""
 
 SINGLE_WHEEL_RIG = PlantProfile(expand_parameters=single_wheel_rig_parameters)
 """SingleWheelRig: its one ``contact_model`` checked."""

@@ -228,7 +228,7 @@ model RoverPlant
   parameter Integer scm_coupling(min = 0, max = 1) = 0 "SCM: 0 = the grid at every RK4 stage; 1 = once per sub-step, held over its stages (zero-order hold, about 3 times cheaper)";
 
   // ---------------- Terrain z_g(x, y) in the inertial frame
-  parameter Integer terrain(min = 0, max = 2) = 0 "Terrain: 0 = flat (z = 0), 1 = kink(s), 2 = kink(s) plus unevenness";
+  parameter Integer terrain(min = 0, max = 3) = 0 "Terrain: 0 = flat (z = 0), 1 = kink(s), 2 = kink(s) plus unevenness, 3 = the height map of the FMU's resources (fmus/runtime/cosim_heightmap.c)";
   parameter Real kink_position(unit="m") = -1 "Inertial x of the kink line (level for x below, kink_angle above)";
   parameter Real kink_angle(unit="rad") = 0.174532925199433 "Slope angle after the kink (10 deg, uphill in +x)";
   parameter Real kink_width(unit="m") = 0.02 "Transition length of the rounded kinks";
@@ -262,9 +262,9 @@ model RoverPlant
   // the initial surface of the SCM grid: z_g as the runtime evaluates it (fmus/runtime/cosim_soil.c), the
   // kinks tan_0*x + jump_1*L(x - x_1) + jump_2*L(x - x_2) of Terrain.height plus the waves of terrain = 2
   parameter Real scm_height_t0(unit="1") = 0 "SCM surface: slope tangent before kink 1";
-  parameter Real scm_height_j1(unit="1") = noEvent(if terrain >= 1 then kink_tan else 0) "SCM surface: slope change at kink 1";
+  parameter Real scm_height_j1(unit="1") = noEvent(if terrain == 1 or terrain == 2 then kink_tan else 0) "SCM surface: slope change at kink 1";
   parameter Real scm_height_x1(unit="m") = kink_position "SCM surface: position of kink 1";
-  parameter Real scm_height_j2(unit="1") = noEvent(if terrain >= 1 then kink2_jump else 0) "SCM surface: slope change at kink 2";
+  parameter Real scm_height_j2(unit="1") = noEvent(if terrain == 1 or terrain == 2 then kink2_jump else 0) "SCM surface: slope change at kink 2";
   parameter Real scm_height_x2(unit="m") = kink2_position "SCM surface: position of kink 2";
   parameter Real scm_height_w(unit="m") = kink_width "SCM surface: transition length of the kinks";
   parameter Real scm_wave_amplitude[6](each unit="m") = {
@@ -339,6 +339,11 @@ model RoverPlant
   Real scm_angle[6](each unit="rad") "SCM: rotation of wheel i about its drive axis";
   Real scm_velocity[6, 3](each unit="m/s") "SCM: velocity of the centre of wheel i, inertial axes";
   Real scm_omega[6, 3](each unit="rad/s") "SCM: angular velocity of wheel i, inertial axes";
+  // ---------------- Heightmap port (terrain = 3): the map's height and slopes under the contact points p_c0,
+  // filled by the FMU runtime from resources/heightmap.bin at every derivative evaluation (not FMI inputs)
+  input Real map_height[6](each unit="m", each start = 0) "Height map: z under contact point i (runtime)";
+  input Real map_slope_x[6](each unit="1", each start = 0) "Height map: dz/dx under contact point i (runtime)";
+  input Real map_slope_y[6](each unit="1", each start = 0) "Height map: dz/dy under contact point i (runtime)";
 
   // ---------------- Outputs that copy internal variables
   output Real T_drive[6](each unit="N.m") "Actual (limited) drive torques";
@@ -523,13 +528,17 @@ equation
     p_c0[i, :] = r_0 + R*r_c[i, :];
   end for;
 
-  // ---------------- Terrain under the contact points: rounded kinks in x (Terrain, level before the first) plus seeded sinusoids
+  // ---------------- Terrain under the contact points: rounded kinks in x (Terrain, level before the first) plus seeded
+  // sinusoids, or the height map (terrain = 3)
   for i in 1:6 loop
-    z_g[i] = noEvent(if terrain >= 1 then Terrain.height(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
-      + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*sin(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0);
-    grad_x[i] = noEvent(if terrain >= 1 then Terrain.slope(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
-      + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_kx[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0);
-    grad_y[i] = noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_ky[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0);
+    z_g[i] = noEvent(if terrain == 3 then 1.0*map_height[i] else
+      noEvent(if terrain >= 1 then Terrain.height(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
+      + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*sin(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
+    grad_x[i] = noEvent(if terrain == 3 then 1.0*map_slope_x[i] else
+      noEvent(if terrain >= 1 then Terrain.slope(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
+      + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_kx[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
+    grad_y[i] = noEvent(if terrain == 3 then 1.0*map_slope_y[i] else
+      noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_ky[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
   end for;
 
   // ---------------- Contact per wheel: normal (3.67)-(3.69), tangential (3.84)-(3.86) in the contact frame

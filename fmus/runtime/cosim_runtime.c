@@ -27,6 +27,9 @@
  * A model with a soil port (fmus/soil_port.py) gets the SCM soil grid as its
  * contact_model 3 (cosim_soil.c): each derivative evaluation runs the grid
  * between the algebraic passes that give the wheel bodies and the derivatives.
+ * A model with a heightmap port (fmus/heightmap_port.py) gets terrain 3, a
+ * height map from its resources (cosim_heightmap.c), sampled at the contact
+ * points in the same place.
  *
  * Everything else is rumoca's code, unchanged.
  */
@@ -42,6 +45,9 @@ typedef enum {
     COSIM_SOIL_COMMIT     /* the end of an accepted sub-step: commit */
 } CosimSoilCall;
 
+#if COSIM_SOIL_WHEELS > 0 || COSIM_MAP_WHEELS > 0
+#include "cosim_heightmap.c"
+#endif
 #if COSIM_SOIL_WHEELS > 0
 #include "cosim_soil.c"
 #endif
@@ -56,6 +62,10 @@ typedef struct {
     const fmi2CallbackFunctions* callbacks;
 #if COSIM_SOIL_WHEELS > 0
     CosimSoil soil;        /* the SCM grid of the wheels with contact_model 3 */
+#endif
+#if COSIM_SOIL_WHEELS > 0 || COSIM_MAP_WHEELS > 0
+    CosimHeightmap map;    /* terrain 3: the height map of the resources, else z NULL */
+    char resources[4096];  /* fmuResourceLocation (a file URI), "" if none */
 #endif
 } CosimInstance;
 
@@ -80,7 +90,7 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(
     fmi2String fmuResourceLocation, const fmi2CallbackFunctions* functions,
     fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    (void)fmuResourceLocation; (void)visible; (void)loggingOn;
+    (void)fmuResourceLocation; (void)visible; (void)loggingOn;   /* fmuResourceLocation: below */
     if (fmuType != fmi2CoSimulation || strcmp(fmuGUID, COSIM_GUID) != 0) {
         return NULL;
     }
@@ -92,6 +102,9 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(
     ci->model.state = modelInstantiated;
     ci->substep = COSIM_DEFAULT_SUBSTEP;
     ci->callbacks = functions;
+#if COSIM_SOIL_WHEELS > 0 || COSIM_MAP_WHEELS > 0
+    if (fmuResourceLocation) snprintf(ci->resources, sizeof ci->resources, "%s", fmuResourceLocation);
+#endif
     initialize_defaults(&ci->model);
     return (fmi2Component)ci;
 }
@@ -100,6 +113,9 @@ FMI2_EXPORT void fmi2FreeInstance(fmi2Component c) {
 #if COSIM_SOIL_WHEELS > 0
     if (c) cosim_soil_free(&((CosimInstance*)c)->soil);
 #endif
+#if COSIM_SOIL_WHEELS > 0 || COSIM_MAP_WHEELS > 0
+    if (c) cosim_heightmap_free(&((CosimInstance*)c)->map);
+#endif
     free(c);
 }
 
@@ -107,6 +123,9 @@ FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     CosimInstance* ci = (CosimInstance*)c;
 #if COSIM_SOIL_WHEELS > 0
     cosim_soil_free(&ci->soil);
+#endif
+#if COSIM_SOIL_WHEELS > 0 || COSIM_MAP_WHEELS > 0
+    cosim_heightmap_free(&ci->map);
 #endif
     initialize_defaults(&ci->model);
     ci->model.state = modelInstantiated;
@@ -160,14 +179,26 @@ FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
  * second set makes what they drive fresh. */
 static void cosim_derivatives(CosimInstance* ci, CosimSoilCall soil) {
     ModelInstance* m = &ci->model;
-#if COSIM_SOIL_WHEELS > 0
-    if (ci->soil.terrain && cosim_soil_calls(&ci->soil, soil)) {
-        for (int pass = 0; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
-        cosim_soil_wrenches(&ci->soil, m, soil == COSIM_SOIL_COMMIT);
-    }
+#if COSIM_MAP_WHEELS > 0
+    int map = ci->map.z != NULL;
 #else
+    int map = 0;
+#endif
+#if COSIM_SOIL_WHEELS > 0
+    int grid = ci->soil.terrain && cosim_soil_calls(&ci->soil, soil);
+#else
+    int grid = 0;
     (void)soil;
 #endif
+    if (map || grid) {
+        for (int pass = 0; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
+#if COSIM_MAP_WHEELS > 0
+        if (map) cosim_heightmap_fill(&ci->map, m);
+#endif
+#if COSIM_SOIL_WHEELS > 0
+        if (grid) cosim_soil_wrenches(&ci->soil, m, soil == COSIM_SOIL_COMMIT);
+#endif
+    }
     for (int pass = 1; pass < COSIM_ALGEBRAIC_PASSES; pass++) compute_algebraics(m);
     compute_derivatives(m);
 }
@@ -226,13 +257,30 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CosimInstance* ci = (CosimInstance*)c;
     if (cosim_check_ranges(ci) != fmi2OK) return fmi2Error;
     cosim_update_dependents(&ci->model);
+#if COSIM_SOIL_WHEELS > 0 || COSIM_MAP_WHEELS > 0
+    char message[4400];
+    const CosimHeightmap* surface = NULL;
+    cosim_heightmap_free(&ci->map);
+#endif
+#if COSIM_MAP_WHEELS > 0
+    double terrain = 0;
+    get_real_by_vr(&ci->model, cosim_map_vr_terrain, &terrain);
+    if (terrain == 3) {
+        if (cosim_heightmap_load(&ci->map, ci->resources, message, sizeof message) != 0) {
+            cosim_log_error(ci, message);
+            return fmi2Error;
+        }
+        surface = &ci->map;
+    }
+#endif
 #if COSIM_SOIL_WHEELS > 0
-    char message[256];
     cosim_soil_free(&ci->soil);
-    if (cosim_soil_create(&ci->soil, &ci->model, message, sizeof message) != 0) {
+    if (cosim_soil_create(&ci->soil, &ci->model, surface, message, sizeof message) != 0) {
         cosim_log_error(ci, message);
         return fmi2Error;
     }
+#elif COSIM_MAP_WHEELS > 0
+    (void)surface;
 #endif
     cosim_derivatives(ci, COSIM_SOIL_EVALUATE);
     fmi2Status s = rumoca_fmi2ExitInitializationMode(c);

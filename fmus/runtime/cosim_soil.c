@@ -24,7 +24,8 @@
  * there) when at least one wheel has contact_model = 3, freed by fmi2Reset and
  * fmi2FreeInstance. Its initial surface is the plant's rigid terrain z_g:
  * tan_0*x + jump_1*L(x - x_1) + jump_2*L(x - x_2) with the rounded ramp L of
- * fmus/modelica/Terrain.mo, plus sum_k a_k sin(kx_k x + ky_k y + phase_k).
+ * fmus/modelica/Terrain.mo, plus sum_k a_k sin(kx_k x + ky_k y + phase_k); or
+ * with terrain = 3 the height map (cosim_heightmap.c).
  */
 
 #include "scm.h"
@@ -85,8 +86,10 @@ static double cosim_soil_value(ModelInstance* m, fmi2ValueReference vr) {
     return v;
 }
 
-/* Create the grid if a wheel has contact_model = 3. Returns 0, or -1 with a message. */
-static int cosim_soil_create(CosimSoil* soil, ModelInstance* m, char* message, size_t size) {
+/* Create the grid if a wheel has contact_model = 3, its initial surface the height map
+ * (terrain 3) or else the model's kinks and waves. Returns 0, or -1 with a message. */
+static int cosim_soil_create(CosimSoil* soil, ModelInstance* m, const CosimHeightmap* map,
+                             char* message, size_t size) {
     soil->terrain = NULL;
     soil->n = 0;
     soil->failed = 0;
@@ -124,8 +127,8 @@ static int cosim_soil_create(CosimSoil* soil, ModelInstance* m, char* message, s
     c.soil.R_damping = p[COSIM_SOIL_P_R];
     c.erosion_angle = c.soil.phi;
     c.bulldozing = p[COSIM_SOIL_P_BULLDOZING] != 0;
-    c.height_fn = cosim_soil_height;
-    c.height_user = s;
+    c.height_fn = map ? cosim_heightmap_height : cosim_soil_height;
+    c.height_user = map ? (void*)map : (void*)s;
     soil->terrain = scm_create(&c);
     if (!soil->terrain) {
         snprintf(message, size, "SCM: the soil grid could not be created (scm_cell = %.17g, soil "
