@@ -29,7 +29,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 from importlib import metadata
-from pathlib import Path
 from typing import Any, Callable, Mapping
 
 ENTRY_POINT_GROUP = "rover_cosim.plant_profiles"
