@@ -162,3 +162,15 @@ def test_a_wheel_pose_the_grid_refuses_fails_the_step(rover_plant_fmu):
     parameters = rover_on_scm(rover_plant_fmu) | {"roll_start": 1.4}
     with pytest.raises(PlantError, match="SCM: a wheel pose was refused by the soil grid"):
         FmuPlant(rover_plant_fmu, 1e-3, parameters)
+
+
+def test_the_rig_on_scm_runs_in_fmpys_own_master(single_wheel_rig_fmu):
+    """fmpy.simulate_fmu (its own FMI master, not cosim.core.plant) runs the FMU with the
+    grid: after 2 s at rest the soil carries the load (within 0.1 %)."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(single_wheel_rig_fmu)) == []
+    result = simulate_fmu(str(single_wheel_rig_fmu), start_values={"contact_model": 3, "h_drop": 0.0},
+                          stop_time=2.0, step_size=1e-3, output=["F_N", "sinkage"])
+    assert abs(result["F_N"][-1] / LOAD - 1.0) < 1e-3
+    assert 0.01 < result["sinkage"][-1] < 0.03
