@@ -34,7 +34,7 @@ PARAMETERS = (
     "scm_cell", "scm_K", "scm_R", "scm_grousers", "scm_grouser_height", "scm_grouser_thickness",
     "scm_bulldozing", "r_wheel", "b_wheel", "bw_k_c", "bw_k_phi", "bw_n", "bw_coh", "bw_phi",
     "bw_k_j", "scm_height_t0", "scm_height_j1", "scm_height_x1", "scm_height_j2",
-    "scm_height_x2", "scm_height_w", "scm_coupling")
+    "scm_height_x2", "scm_height_w", "scm_coupling", "scm_R_shear")
 """Scalar parameters of the grid, in the order of ``cosim_soil.c``'s ``COSIM_SOIL_P_*``."""
 
 WAVES = ("scm_wave_amplitude", "scm_wave_kx", "scm_wave_ky", "scm_wave_phase")

@@ -13,21 +13,25 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy import calloc, free
 
+from cosim.core.heightmap import RESOURCE, Heightmap
+
 # Parameter -> (min, max, Integer) as the Modelica sources declare them.
 INF = float("inf")
 SCM = {"scm_cell": (0.001, 0.1, False), "scm_K": (0, INF, False), "scm_R": (0, INF, False),
+       "scm_R_shear": (0, INF, False),
        "scm_grousers": (0, 100, True), "scm_grouser_height": (0, 0.1, False),
        "scm_grouser_thickness": (0, 0.1, False), "scm_bulldozing": (0, 1, True),
        "scm_coupling": (0, 1, True)}
 RIG = {"contact_model": (0, 3, True), "drive_mode": (0, 1, True), **SCM}
 ROVER = {**{f"contact_model[{i}]": (0, 3, True) for i in range(1, 7)},
-         "drive_mode": (0, 1, True), "steer_mode": (0, 1, True), "terrain": (0, 2, True),
+         "drive_mode": (0, 1, True), "steer_mode": (0, 1, True), "terrain": (0, 3, True),
          "uneven_seed": (-INF, INF, True), **SCM}
 
 
@@ -39,6 +43,9 @@ class Master:
         self.description = read_model_description(str(fmu_path))
         self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
         self.unzipped = extract(str(fmu_path))
+        # terrain = 3 reads a height map from the resources: a level one, so that it initializes
+        level = Heightmap(np.zeros((2, 2)), 1.0, (0.0, 0.0))
+        (Path(self.unzipped) / "resources" / RESOURCE).write_bytes(level.to_resource())
         self.messages: list[tuple[int, str]] = []
 
         def logger(env, instance, status, category, message):

@@ -93,9 +93,9 @@ def _rig_steady(fmu, contact_model: int, drawbar: float) -> tuple[float, float]:
 def test_rig_slip_and_sinkage_against_bekker_wong_on_the_same_soil(single_wheel_rig_fmu):
     """Drawbar pull 0, 15, 30 N. Both models slip more under more load; the sinkage
     (no slip-sinkage in either) agrees within 5 % (measured 2.9-3.3 % shallower on SCM).
-    The slip curves cross near i = 0.4: the grid's shear length (docs/scm.md, "Shear
-    kinematics") shears less than (3.40) below i = 0.4 and more above; measured
-    SCM/BW 0.29/0.19 at 0 N, 0.48/0.72 at 30 N."""
+    The slip curves cross near i = 0.3: the grid's shear length (docs/scm.md, "Shear
+    kinematics") shears less than (3.40) at low slip and more at high slip; measured
+    SCM/BW 0.25/0.19 at 0 N, 0.30/0.31 at 10 N, 0.41/0.72 at 30 N."""
     loads = (0.0, 15.0, 30.0)
     scm = np.array([_rig_steady(single_wheel_rig_fmu, 3, f) for f in loads])
     bw = np.array([_rig_steady(single_wheel_rig_fmu, 2, f) for f in loads])
@@ -174,3 +174,19 @@ def test_the_rig_on_scm_runs_in_fmpys_own_master(single_wheel_rig_fmu):
                           stop_time=2.0, step_size=1e-3, output=["F_N", "sinkage"])
     assert abs(result["F_N"][-1] / LOAD - 1.0) < 1e-3
     assert 0.01 < result["sinkage"][-1] < 0.03
+
+
+def test_a_sideways_push_on_scm_is_damped_by_the_shear(rover_plant_fmu):
+    """The rover at rest on the grid, pushed to 5 cm/s sideways: the soil's lateral force
+    opposes the slip (the rover slows and stops). With scm_R_shear = 0 the Janosi-Hanamoto
+    law alone is an undamped spring below its saturation (k = 2.5 cm) and the rover
+    sways on it at about 2.5 Hz (measured: still 3.7 cm/s after 2 s); the plants' viscous
+    shear of 3e4 Pa s/m (the node damping R) brings it below 1e-6 m/s within 1.5 s."""
+    parameters = rover_on_scm(rover_plant_fmu, cell=0.01)
+    record = ["v_r[2]"] + ports("F_c_y")
+    swing = run(rover_plant_fmu, parameters | {"v_start[2]": 0.05}, 2000, record)
+    v_y, lateral = swing[:, 0], swing[:, 1:]
+    assert np.all(lateral[1].sum() < 0)                   # the first reaction opposes +y
+    assert np.abs(v_y[1500:]).max() < 1e-6
+    undamped = run(rover_plant_fmu, parameters | {"v_start[2]": 0.05, "scm_R_shear": 0.0}, 2000, record)
+    assert np.abs(undamped[1500:, 0]).max() > 0.01

@@ -112,6 +112,7 @@ model SingleWheelRig
   parameter Real scm_cell(unit="m", min = 0.001, max = 0.1) = 0.01 "SCM grid cell";
   parameter Real scm_K(unit="Pa/m", min = 0) = 2e8 "SCM elastic stiffness K of a node";
   parameter Real scm_R(unit="Pa.s/m", min = 0) = 3e4 "SCM damping R of a node";
+  parameter Real scm_R_shear(unit="Pa.s/m", min = 0) = 3e4 "SCM viscous shear of a node against its tangential slip, capped at the Mohr-Coulomb limit (docs/scm.md; 0: the Janosi-Hanamoto spring alone, undamped for small sways)";
   parameter Integer scm_grousers(min = 0, max = 100) = 0 "SCM: grousers (0: smooth rim)";
   parameter Real scm_grouser_height(unit="m", min = 0, max = 0.1) = 0.01 "SCM: grouser height above the rim";
   parameter Real scm_grouser_thickness(unit="m", min = 0, max = 0.1) = 0.004 "SCM: grouser thickness";

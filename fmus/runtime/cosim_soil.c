@@ -39,7 +39,7 @@ enum {   /* order of fmus/soil_port.py PARAMETERS */
     COSIM_SOIL_P_RADIUS, COSIM_SOIL_P_WIDTH, COSIM_SOIL_P_K_C, COSIM_SOIL_P_K_PHI,
     COSIM_SOIL_P_N, COSIM_SOIL_P_COHESION, COSIM_SOIL_P_PHI, COSIM_SOIL_P_K_J,
     COSIM_SOIL_P_T0, COSIM_SOIL_P_J1, COSIM_SOIL_P_X1, COSIM_SOIL_P_J2, COSIM_SOIL_P_X2,
-    COSIM_SOIL_P_W, COSIM_SOIL_P_COUPLING, COSIM_SOIL_N_PARAMETERS
+    COSIM_SOIL_P_W, COSIM_SOIL_P_COUPLING, COSIM_SOIL_P_R_SHEAR, COSIM_SOIL_N_PARAMETERS
 };
 
 typedef struct {
@@ -125,6 +125,7 @@ static int cosim_soil_create(CosimSoil* soil, ModelInstance* m, const CosimHeigh
     c.soil.k_janosi = p[COSIM_SOIL_P_K_J];
     c.soil.K_elastic = p[COSIM_SOIL_P_K];
     c.soil.R_damping = p[COSIM_SOIL_P_R];
+    c.soil.R_shear = p[COSIM_SOIL_P_R_SHEAR];
     c.erosion_angle = c.soil.phi;
     c.bulldozing = p[COSIM_SOIL_P_BULLDOZING] != 0;
     c.height_fn = map ? cosim_heightmap_height : cosim_soil_height;

@@ -35,7 +35,8 @@ Vec3 = C.c_double * 3
 
 class _Soil(C.Structure):
     _fields_ = [(n, C.c_double) for n in
-                ("k_phi", "k_c", "n", "cohesion", "phi", "k_janosi", "K_elastic", "R_damping")]
+                ("k_phi", "k_c", "n", "cohesion", "phi", "k_janosi", "K_elastic", "R_damping",
+                 "R_shear")]
 
 
 _HEIGHT_FN = C.CFUNCTYPE(C.c_double, C.c_double, C.c_double, C.c_void_p)
@@ -153,6 +154,7 @@ class Soil:
     k_janosi: float = 0.0178     # m, (3.34)
     K_elastic: float = 2e8       # Pa/m, node stiffness (Chrono)
     R_damping: float = 3e4       # Pa.s/m, node damping (Chrono)
+    R_shear: float = 0.0         # Pa.s/m, viscous shear against the tangential slip (not in Chrono)
 
     def bekker_modulus(self, width: float) -> float:
         """k_c/b + k_phi of (3.32) for a plate (wheel) of width b [N/m^(n+2)]."""

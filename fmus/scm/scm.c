@@ -461,14 +461,26 @@ static int probe_node(const scm_terrain* T, const frame* F, int i, int j, double
     double jn = dot3(jt, nf);
     for (int k = 0; k < 3; k++) jt[k] -= jn * nf[k];
     double jm = sqrt(dot3(jt, jt));
-    double tau = (soil->cohesion + sigma * F->tan_phi) * (1.0 - exp(-jm / soil->k_janosi));
+    double tau_max = soil->cohesion + sigma * F->tan_phi;             /* (3.33) */
+    double tau = tau_max * (1.0 - exp(-jm / soil->k_janosi));         /* (3.34) */
+    double inv_jm = jm > 0.0 ? 1.0 / jm : 0.0;
+    double stress[3];                          /* shear stress on the wheel */
+    for (int k = 0; k < 3; k++) stress[k] = -tau * jt[k] * inv_jm;
+    if (soil->R_shear > 0.0) {
+        /* viscous shear R_shear v_t against the tangential slip, the total
+         * capped at the Mohr-Coulomb limit (3.33) */
+        double vsn = dot3(vs, nf);
+        for (int k = 0; k < 3; k++) stress[k] -= soil->R_shear * (vs[k] - vsn * nf[k]);
+        double sm = sqrt(dot3(stress, stress));
+        if (sm > tau_max) {
+            for (int k = 0; k < 3; k++) stress[k] *= tau_max / sm;
+        }
+    }
 
     double area_h = cell * cell * weight;
     double area_s = area_h * inv_nz;           /* rim area of the node */
-    double inv_jm = jm > 0.0 ? 1.0 / jm : 0.0;
     for (int k = 0; k < 3; k++) {
-        double shear_dir = jt[k] * inv_jm;
-        P->force[k] = area_s * (sigma * nf[k] - tau * shear_dir);
+        P->force[k] = area_s * (sigma * nf[k] + stress[k]);
         P->lever[k] = q[k];
         P->shear[k] = jt[k];
     }
@@ -491,6 +503,7 @@ scm_soil scm_soil_default(void) {
     s.k_janosi = 1.78e-2;
     s.K_elastic = 2e8;
     s.R_damping = 3e4;
+    s.R_shear = 0.0;
     return s;
 }
 
@@ -507,7 +520,8 @@ scm_config scm_config_default(void) {
 static int soil_valid(const scm_soil* s) {
     return s->k_phi >= 0.0 && s->k_c >= 0.0 && s->n > 0.0 && s->cohesion >= 0.0
         && s->phi >= 0.0 && s->phi < 0.5 * SCM_PI && s->k_janosi > 0.0
-        && s->K_elastic > 0.0 && s->R_damping >= 0.0 && isfinite(s->k_phi)
+        && s->K_elastic > 0.0 && s->R_damping >= 0.0 && s->R_shear >= 0.0 && isfinite(s->R_shear)
+        && isfinite(s->k_phi)
         && isfinite(s->k_c) && isfinite(s->n) && isfinite(s->cohesion)
         && isfinite(s->K_elastic) && isfinite(s->R_damping) && isfinite(s->k_janosi);
 }

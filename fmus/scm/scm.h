@@ -38,6 +38,8 @@
  *                       (elastic loading/unloading within the rut)
  *   sigma += R v_pen, clamped at >= 0               damping        [Chrono SCM]
  *   tau = (c + sigma tan phi)(1 - exp(-|j|/k))      (3.33), (3.34)
+ *   optional viscous shear: tau_vec - R_shear v_t, its magnitude capped at
+ *   c + sigma tan phi
  * with b the wheel width (the "plate's smaller dimension" of (3.32), as in
  * fmus/modelica/BekkerWong.mo) and v_pen the rate at which the wheel surface
  * moves into the node along the vertical. The normal stress acts along the
@@ -98,6 +100,9 @@ typedef struct scm_soil {
     double k_janosi;   /* Janosi-Hanamoto shear modulus k (3.34) [m]        */
     double K_elastic;  /* elastic stiffness K of a node [Pa/m]              */
     double R_damping;  /* damping R of a node [Pa.s/m]                      */
+    double R_shear;    /* viscous shear of a node against its tangential slip
+                          [Pa.s/m], capped with the Janosi-Hanamoto stress at
+                          the Mohr-Coulomb limit; 0 in Chrono's SCM          */
 } scm_soil;
 
 /* Initial surface height z = h(x, y) [m] at an inertial position. */
