@@ -555,7 +555,7 @@ def fig_terrain(ctx: Context) -> Section:
         fig.colorbar(image, ax=ax, label="rut depth h0 - surface (mm)", shrink=0.8)
         f = run.frame(["r_0[1]", "r_0[2]"], None)
         if mx.has(f, ["r_0[1]", "r_0[2]"]):
-            ax.plot(f["r_0[1]"], f["r_0[2]"], color="white", lw=1.0, label="path of r_0")
+            ax.plot(f["r_0[1]"], f["r_0[2]"], color="crimson", lw=1.2, label="path of r_0")
             _phase_points(ax, f, run.phases)
             ax.legend(loc="best")
         ax.set_xlabel("x (m), inertial")
