@@ -5,18 +5,24 @@ outputs at t, reference trajectory at t), the commands the controller
 returned for it (applied over [t, t + dt)) and the controller's diagnostics.
 Columns: ``tick``, ``time``, then the signals; each field's Parquet metadata
 holds its ``unit`` and ``description``. Rows are buffered and written one row
-group at a time, so a run that stops part-way keeps every completed tick
-(``ResultRecorder``, the loop observer, closes the file when the loop ends).
+group at a time by a background thread (``ResultWriter``: a row group's write
+stalled the tick it fell in by 10-27 ms), so a run that stops part-way keeps
+every completed tick (``ResultRecorder``, the loop observer, closes the file
+when the loop ends).
 
 A row group is handed to Arrow without per-column conversion (``pa.array`` of
 a NumPy array costs ~35 us per column, ``from_buffers`` ~2 us) and written
 without dictionary encoding (float signals rarely repeat; it doubled the write
-time of a 160-column row group): about 1-4 us per tick instead of ~20.
+time of a 160-column row group): about 1-4 us per tick instead of ~20, spent in
+the writer thread (Arrow's write releases the GIL); the tick pays the copy of
+its row.
 """
 
 from __future__ import annotations
 
 import json
+import queue
+import threading
 from pathlib import Path
 from typing import Sequence
 
@@ -27,7 +33,38 @@ import pyarrow.parquet as pq
 from controller.signals import Signal
 
 
+class ResultWriteError(RuntimeError):
+    """Writing the results failed (the message names the file and the error); the rows of the
+    row groups written before the failure stay in the file."""
+
+
+class _RowGroup:
+    """A preallocated buffer of one row group: ticks and rows, ``filled`` of them in use.
+    Its memory is written once here, so that no tick pays the first touch of a page (a
+    2 MB transparent huge page stalled the tick that first wrote into it by ~4 ms)."""
+
+    def __init__(self, n_ticks: int, n_columns: int):
+        self.ticks = np.zeros(n_ticks, dtype=np.int64)
+        self.rows = np.full((n_ticks, n_columns), np.nan)
+        self.ticks.fill(0)
+        self.filled = 0
+
+
 class ResultWriter:
+    """``results.parquet`` (and optionally ``results.csv``) one row group at a time, off the tick.
+
+    ``append`` copies a row into the current row-group buffer. A full buffer goes to the
+    writer thread and the other of two preallocated buffers becomes current: the tick pays
+    one row copy and waits only when the thread has not yet written the buffer before (at
+    most two row groups are in flight). The thread writes the row groups in order with the
+    calls a writer in the loop would make, so the files are the same byte for byte.
+    ``close`` hands over the last partial row group, waits for the thread and closes the
+    files: every appended row is written, also when a run ends part-way (an interrupt while
+    a buffer changes hands included: a buffer handed over twice is written once). A write
+    that fails raises ``ResultWriteError`` once, in the next ``append`` that changes buffers
+    or in ``close``; the row groups written before it stay in a readable file.
+    """
+
     def __init__(self, out_dir: Path, columns: Sequence[Signal], dt: float,
                  row_group_ticks: int = 1000, csv: bool = False):
         self.out_dir = Path(out_dir)
@@ -35,9 +72,6 @@ class ResultWriter:
         self.columns = tuple(columns)
         self.dt = dt
         self.rows_written = 0
-        self._buffer = np.empty((row_group_ticks, len(self.columns)))
-        self._ticks = np.empty(row_group_ticks, dtype=np.int64)
-        self._filled = 0
         self.schema = _schema(self.columns)
         self._parquet = pq.ParquetWriter(self.out_dir / "results.parquet", self.schema,
                                          use_dictionary=False)
@@ -45,36 +79,80 @@ class ResultWriter:
         if self._csv:
             header = ["tick", "time[s]"] + [f"{c.name}[{c.unit}]" for c in self.columns]
             self._csv.write(",".join(header) + "\n")
+        self._group = _RowGroup(row_group_ticks, len(self.columns))
+        self._tick_column = np.zeros(row_group_ticks, dtype=np.int64)     # the writer thread's
+        self._value_columns = np.full((1 + len(self.columns), row_group_ticks), np.nan)  # time, signals
+        self._table = pa.Table.from_arrays(
+            [_arrow(self._tick_column, pa.int64())] + [_arrow(c, pa.float64()) for c in self._value_columns],
+            schema=self.schema)   # over those columns: a row group is a slice of it
+        self._free: queue.SimpleQueue[_RowGroup] = queue.SimpleQueue()
+        self._free.put(_RowGroup(row_group_ticks, len(self.columns)))
+        self._full: queue.SimpleQueue[_RowGroup | None] = queue.SimpleQueue()
+        self._error: BaseException | None = None
+        self._reported = False
+        self._thread = threading.Thread(target=self._write_groups, name="result-writer", daemon=True)
+        self._thread.start()
 
     def append(self, tick: int, row: np.ndarray) -> None:
-        self._ticks[self._filled] = tick
-        self._buffer[self._filled] = row
-        self._filled += 1
-        if self._filled == len(self._ticks):
-            self.flush()
+        group = self._group
+        group.ticks[group.filled] = tick
+        group.rows[group.filled] = row
+        group.filled += 1
+        if group.filled == len(group.ticks):
+            self._full.put(group)
+            self._group = self._free.get()
+            self._raise_failure()
 
-    def flush(self) -> None:
-        if not self._filled:
-            return
-        ticks, rows = self._ticks[:self._filled], self._buffer[:self._filled]
-        columns = [ticks, ticks * self.dt, *np.ascontiguousarray(rows.T)]
-        arrays = [_arrow(column, field.type) for column, field in zip(columns, self.schema)]
-        self._parquet.write_table(pa.Table.from_arrays(arrays, schema=self.schema))
+    def close(self) -> int:
+        """Write what is left, wait for the writer thread and close the files; the number of
+        rows written."""
+        self._full.put(self._group)       # written if not empty (and not written already)
+        self._full.put(None)
+        self._thread.join()
+        try:
+            self._parquet.close()
+            if self._csv:
+                self._csv.close()
+        finally:
+            self._raise_failure()
+        return self.rows_written
+
+    def _write_groups(self) -> None:
+        """The writer thread: each row group in order, its buffer then free again; after a
+        failure the buffers only go back (nothing more is written)."""
+        while (group := self._full.get()) is not None:
+            if group.filled and self._error is None:
+                try:
+                    self._write(group)
+                except BaseException as err:     # raised in the loop's thread by append, close
+                    self._error = err
+            group.filled = 0
+            self._free.put(group)
+
+    def _write(self, group: _RowGroup) -> None:
+        """One row group: its rows transposed into the columns of ``_table`` (t = k dt in the
+        time column), the first ``filled`` rows of that table written (numpy's copy and
+        Arrow's write release the GIL; the loop's thread runs on meanwhile)."""
+        n = group.filled
+        ticks, rows = group.ticks[:n], group.rows[:n]
+        self._tick_column[:n] = ticks
+        np.multiply(ticks, self.dt, out=self._value_columns[0, :n])
+        self._value_columns[1:, :n] = rows.T
+        self._parquet.write_table(self._table.slice(0, n))
         if self._csv:
             for tick, row in zip(ticks, rows):
                 self._csv.write(",".join([str(tick), repr(tick * self.dt)] +
                                          [repr(float(v)) for v in row]) + "\n")
             self._csv.flush()
-        self.rows_written += self._filled
-        self._filled = 0
+        self.rows_written += group.filled
 
-    def close(self) -> int:
-        """Flush and close; the number of rows written."""
-        self.flush()
-        self._parquet.close()
-        if self._csv:
-            self._csv.close()
-        return self.rows_written
+    def _raise_failure(self) -> None:
+        """ResultWriteError if a write failed (once)."""
+        if self._error is not None and not self._reported:
+            self._reported = True
+            raise ResultWriteError(f"{self.out_dir / 'results.parquet'}: writing a row group "
+                                   f"failed after {self.rows_written} rows: "
+                                   f"{type(self._error).__name__}: {self._error}") from self._error
 
 
 class ResultRecorder:
