@@ -12,8 +12,11 @@ $(INSTALLED): pyproject.toml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	touch $@
 
+# the plant FMUs, and numba's cache of the compiled controller kernels (a cold compile takes
+# ~45 s of CPU; warm, this checks it in ~2 s)
 fmus: $(INSTALLED)
 	$(BIN)/rover-cosim build-fmu
+	$(BIN)/rover-cosim controller warm
 
 demo: fmus
 	$(BIN)/rover-cosim demo --out results/demo

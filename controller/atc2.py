@@ -21,13 +21,18 @@ Commands go to the plant's torque inputs (``drive_mode = 0``, ``steer_mode = 0``
 Diagnostics per tick: the four terms of (5.5), least-squares and optimized
 wheel forces, rho, traction usage (5.6), the normal force estimate, rank and
 condition number of G_a, the allocation residual and the integrator hold flags.
+
+With ``compiled = true`` each tick runs in the numba kernel ``controller.compiled.atc2_kernel``
+(the same equations, commands and diagnostics equal to rounding: ~4e-12 of each signal's
+range over the nominal 200 s); this module stays the reference.
 """
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
+from pydantic import ValidationInfo, field_validator
 
 from . import wheel_ground_model
 from .allocation import Allocation
@@ -117,6 +122,18 @@ class Atc2Parameters(ControllerParameters):
                                            "the dissertation")
     observer_omega: real(gt=0) = parameter(DEFAULT_OMEGA, "frequency of the drive-force "
                                            "observer's filter", "rad/s")
+    compiled: Flag = parameter(False, "run each tick in the compiled kernel "
+                               "(controller.compiled, numba) instead of numpy: the same "
+                               "equations, equal to rounding; needs solver = \"closed-form\"")
+
+    @field_validator("compiled")
+    @classmethod
+    def _solver_compiled(cls, value: bool, info: ValidationInfo) -> bool:
+        """The kernel solves (4.47) in closed form only."""
+        if value and info.data.get("solver") == "scipy":
+            raise ValueError('the compiled kernel solves (4.47) in closed form only '
+                             '(solver = "scipy" runs in numpy: compiled = false)')
+        return value
 
 
 @register("atc2")
@@ -127,8 +144,23 @@ class Atc2Controller(Controller):
     plant_parameters = {"drive_mode": 0, "steer_mode": 0}   # torque commands
     Parameters = Atc2Parameters
 
+    @classmethod
+    def prepare(cls, params: Atc2Parameters, announce: Callable[[str], None]) -> None:
+        """With ``compiled``: numba's cache of the kernel warmed (compiled if it is cold)."""
+        if params.compiled:
+            from .compiled import cache
+            cache.warm("atc2", announce)
+
     def reset(self, params: Atc2Parameters, dt: float) -> None:
         self.dt = dt
+        self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
+        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
+        self.kernel = None
+        if params.compiled:
+            from .compiled.atc2_kernel import Atc2Kernel
+            self.kernel = Atc2Kernel(params, dt)
+            self._commands = np.empty(len(self.outputs))
+            return
         self.rover = RoverLevelController(params.k_r0, params.k_rI,
                                           windup_threshold=params.windup_threshold)
         self.allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize,
@@ -140,10 +172,11 @@ class Atc2Controller(Controller):
                          if params.drive_force_observer else None)
         self._bias = None
         self._u_tilde = None
-        self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
-        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
+        if self.kernel is not None:
+            self.kernel.step(tick, u, self._commands, self.diag.values)
+            return self._commands.copy()
         s = self.sensors
         s.values[:] = u
         v_r, w_r, rpy, q_b, qd_b = s.v_r, s.w_r, s.rpy, s.q_b, s.qd_b

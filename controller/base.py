@@ -27,12 +27,16 @@ into one vector, built once at ``reset`` (``sensors.v_r``, ``diag.zeta``).
 
 ``plant_parameters`` names plant parameters the controller needs (e.g. the
 plant's servo modes); the orchestrator sets them over the scenario's.
+
+``prepare(params, announce)`` (a class method) does what must be done once before a
+controller process can start quickly, e.g. filling a compile cache; the orchestrator calls
+it before it starts the controller and its handshake timeout, in its own process.
 """
 
 from __future__ import annotations
 
 import abc
-from typing import ClassVar, Mapping
+from typing import Callable, ClassVar, Mapping
 
 import numpy as np
 
@@ -48,6 +52,12 @@ class Controller(abc.ABC):
     outputs: tuple[Signal, ...] = ()
     diagnostics: tuple[Signal, ...] = ()
     plant_parameters: ClassVar[Mapping[str, float]] = {}
+
+    @classmethod
+    def prepare(cls, params: ControllerParameters, announce: Callable[[str], None]) -> None:
+        """Work before a run with ``params`` that must not fall in the controller's start-up
+        (e.g. compiling); ``announce`` takes one line to print when it will take long.
+        Nothing by default."""
 
     @abc.abstractmethod
     def reset(self, params: ControllerParameters, dt: float) -> None:

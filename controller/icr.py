@@ -14,16 +14,22 @@ angle and turns its rate negative instead, so the solution is unique. At a
 standstill demand a wheel keeps its last steering angle. Anti-windup: the
 integrator stops integrating a channel while its integral term is at its
 limit (``i_limit``) and the error would push it further.
+
+With ``compiled = true`` each tick runs in the numba kernel ``controller.compiled.icr_kernel``
+(the same equations, commands and diagnostics equal to rounding); this module stays the
+reference.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 import numpy as np
 
 from . import kinematics
 from .base import Controller
 from .bb2_geometry import WHEEL_RADIUS
-from .parameters import ControllerParameters, parameter, vector3
+from .parameters import ControllerParameters, Flag, parameter, vector3
 from .registry import register
 from .rover_signals import GROUPS, reference
 from .signals import PortLayout, Signal
@@ -67,6 +73,9 @@ class IcrParameters(ControllerParameters):
     k_i: vector3(ge=0) = parameter(DEFAULT_K_I, "integral gain k_icr,I of (5.4)", "1/s")
     i_limit: vector3(ge=0) = parameter(DEFAULT_I_LIMIT, "bound of the integral term "
                                        "k_icr,I int(y* - y) dt (anti-windup)", "m/s, m/s, rad/s")
+    compiled: Flag = parameter(False, "run each tick in the compiled kernel "
+                               "(controller.compiled, numba) instead of numpy: the same "
+                               "equations, equal to rounding")
 
 
 @register("icr")
@@ -77,17 +86,33 @@ class IcrController(Controller):
     plant_parameters = {"drive_mode": 1, "steer_mode": 1}   # commands go to the in-plant servos
     Parameters = IcrParameters
 
+    @classmethod
+    def prepare(cls, params: IcrParameters, announce: Callable[[str], None]) -> None:
+        """With ``compiled``: numba's cache of the kernel warmed (compiled if it is cold)."""
+        if params.compiled:
+            from .compiled import cache
+            cache.warm("icr", announce)
+
     def reset(self, params: IcrParameters, dt: float) -> None:
         self.dt = dt
+        self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
+        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
+        self.kernel = None
+        if params.compiled:
+            from .compiled.icr_kernel import IcrKernel
+            self.kernel = IcrKernel(params, dt)
+            self._commands = np.empty(len(self.outputs))
+            return
         self.k_p = np.asarray(params.k_p, dtype=float)
         self.k_i = np.asarray(params.k_i, dtype=float)
         self.i_limit = np.asarray(params.i_limit, dtype=float)
         self.integral = np.zeros(3)          # int (y* - y) dt
         self.delta = np.zeros(6)
-        self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
-        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
+        if self.kernel is not None:
+            self.kernel.step(tick, u, self._commands, self.diag.values)
+            return self._commands.copy()
         s = self.sensors
         s.values[:] = u
         error = s.y_ref - s.y

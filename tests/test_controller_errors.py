@@ -30,7 +30,7 @@ ATC2_PARAMETERS = {   # name -> default as the scenario file writes it (Table 5.
     "optimize": "true", "update_every": "100", "rho_tau": "0.1", "solver": '"closed-form"',
     "k_r0": "[12.0, 4.0, 4.0]", "k_rI": "[50.0, 15.0, 8.0]", "windup_threshold": "[10.0, 10.0, 0.5]",
     "force_filter_omega": "50.0", "velocity_filter_omega": "50.0",
-    "drive_force_observer": "false", "observer_omega": "20.0"}
+    "drive_force_observer": "false", "observer_omega": "20.0", "compiled": "false"}
 
 
 @pytest.mark.parametrize("setting, line", [
@@ -46,6 +46,11 @@ ATC2_PARAMETERS = {   # name -> default as the scenario file writes it (Table 5.
      "scenarios/nominal.toml: controller.params.update_every: 0: Input should be greater than or equal to 1"),
     ("controller.params.observer_omega=-20.0",
      "scenarios/nominal.toml: controller.params.observer_omega: -20.0: Input should be greater than 0"),
+    ('controller.params.compiled="yes"',
+     'scenarios/nominal.toml: controller.params.compiled: "yes": Input should be a valid boolean'),
+    ('controller.params={compiled=true, solver="scipy"}',
+     "scenarios/nominal.toml: controller.params.compiled: true: the compiled kernel solves (4.47) "
+     "in closed form only"),
 ])
 def test_an_invalid_parameter_is_one_line_and_exit_2_before_anything_starts(tmp_path, setting, line):
     out = tmp_path / "run"

@@ -77,12 +77,13 @@ range 3e-9 at 1.2) is not held to far less than one rounding unit of its value: 
 1e-3 |x| is 4.5 units in the last place."""
 
 
-def relative_differences(reference: np.ndarray, other: np.ndarray, strict: bool = False) -> np.ndarray:
+def relative_differences(reference: np.ndarray, other: np.ndarray, strict: bool = False,
+                         range_floor: float = RANGE_FLOOR) -> np.ndarray:
     """Per column (n_out,): max |other - reference| / scale; 0 where identical.
 
     ``strict``: scale = the range (max - min) of the reference, 1 where it is zero. Otherwise
     scale = max(range, MAGNITUDE_FLOOR max|reference|), and 1 (absolute) where that is below
-    RANGE_FLOOR."""
+    ``range_floor`` (RANGE_FLOOR unless given)."""
     same = (reference == other) | (np.isnan(reference) & np.isnan(other))
     diff = np.where(same, 0.0, np.abs(other - reference))
     finite = np.where(np.isfinite(reference), reference, np.nan)
@@ -93,7 +94,7 @@ def relative_differences(reference: np.ndarray, other: np.ndarray, strict: bool 
         span = np.where((span > 0) & np.isfinite(span), span, 1.0)
     else:
         span = np.maximum(span, MAGNITUDE_FLOOR * magnitude)
-        span = np.where((span >= RANGE_FLOOR) & np.isfinite(span), span, 1.0)
+        span = np.where((span >= range_floor) & np.isfinite(span), span, 1.0)
     return np.max(diff, axis=0) / span
 
 

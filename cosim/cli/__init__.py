@@ -72,6 +72,20 @@ def _serve(args: argparse.Namespace) -> int:
         return serve(channel, ControllerSession(serves=args.controller))
 
 
+def _warm(args: argparse.Namespace) -> int:
+    from controller.compiled import cache
+    unknown = [name for name in args.names if name not in cache.KERNELS]
+    if unknown:
+        print(f"rover-cosim: error: no compiled kernel for {', '.join(map(repr, unknown))} "
+              f"(compiled: {', '.join(cache.KERNELS)})", file=sys.stderr)
+        return 2
+    for name in args.names or cache.KERNELS:
+        warmed = cache.warm(name, lambda line: print(f"rover-cosim: {line}", flush=True))
+        print(f"{name}: kernel {'compiled into' if warmed.compiled else 'loaded from'} numba's "
+              f"cache in {warmed.seconds:.1f} s")
+    return 0
+
+
 def _params(args: argparse.Namespace) -> int:
     from controller import registry
     from controller.parameters import parameter_table
@@ -188,6 +202,11 @@ def _parser() -> argparse.ArgumentParser:
     serve.add_argument("--endpoint", required=True,
                        help="zmq+tcp://HOST:PORT, zmq+ipc://PATH, udp://HOST:PORT or shm://NAME")
     serve.set_defaults(run=_serve)
+    warm = csub.add_parser("warm", help="fill numba's cache of the compiled controller kernels "
+                           "(controller.params.compiled), so that no controller start compiles")
+    warm.add_argument("names", nargs="*", metavar="NAME",
+                      help="controllers (default: every one with a compiled kernel, atc2 icr)")
+    warm.set_defaults(run=_warm)
     params = csub.add_parser("params", help="list a controller's parameters (controller.params): "
                              "name, type, unit, default, range, description")
     params.add_argument("name", help="controller name")

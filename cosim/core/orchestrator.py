@@ -2,7 +2,10 @@
 
 ``run_scenario`` resolves the plant's start parameters (the scenario's, its
 plant profile's seed and start state, the controller's), opens the plant and
-the controller session, and runs the lockstep loop (``cosim.core.lockstep``)
+the controller session (after the controller's one-time preparation,
+``Controller.prepare``: e.g. warming the compile cache of ``compiled = true``, so
+that neither the controller's start-up nor its handshake timeout includes
+it), and runs the lockstep loop (``cosim.core.lockstep``)
 with its observers: the result writer, the tick timer, with ``--realtime`` the
 pacer and on a terminal the progress line. ``run.json`` records the set-up
 before the loop and the outcome after it; a run that fails part-way keeps
@@ -13,9 +16,11 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as dt_
+import sys
 from pathlib import Path
 
 from controller import registry
+from controller.parameters import validate_parameters
 
 from . import handshake
 from .controller_link import ControllerLink
@@ -27,7 +32,7 @@ from .progress import ProgressLine
 from .provenance import provenance
 from .realtime import RealtimePacer
 from .results import ResultRecorder, write_run_json
-from .scenario import Scenario
+from .scenario import ControllerConfig, Scenario
 from .timing import TickTimer
 from .transport import TransportError
 
@@ -68,6 +73,8 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         write_run_json(out_dir, record)
         link = None
         try:
+            if attach is None:
+                prepare_controller(scenario.controller)
             link = ControllerLink(transport, scenario.controller.name, attach, scenario.bus.udp_poll)
             loop = Lockstep(scenario, plant, link)
         except (KeyboardInterrupt, handshake.HandshakeError, TransportError) as err:
@@ -96,6 +103,17 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     write_run_json(out_dir, record)
     exit_code = 0 if status == "completed" else 130 if reason == "interrupted" else 1
     return RunOutcome(out_dir, status, reason, last_tick, exit_code)
+
+
+def prepare_controller(config: ControllerConfig) -> None:
+    """The controller's ``prepare`` with the scenario's parameters, in this process before
+    its own starts; a line it announces goes to stderr."""
+    cls = registry.controller_class(config.name)
+    cls.prepare(validate_parameters(config.name, cls.Parameters, config.params), _announce)
+
+
+def _announce(line: str) -> None:
+    print(f"rover-cosim: {line}", file=sys.stderr, flush=True)
 
 
 def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, timer: TickTimer,
