@@ -175,7 +175,7 @@ class Atc2Controller(Controller):
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
         if self.kernel is not None:
-            self.kernel.step(tick, u, self._commands, self.diag.values)
+            self.kernel.step_vector(tick, u, self._commands, self.diag.values)
             return self._commands.copy()
         s = self.sensors
         s.values[:] = u

@@ -595,7 +595,14 @@ class Atc2Kernel:
             self.pack(inputs)
         else:
             self._u[:] = inputs
-        _step(tick, self._u, out_commands, out_diagnostics, self.const, self.state, _COEF,
+        self.step_vector(tick, self._u, out_commands, out_diagnostics)
+
+    def step_vector(self, tick: int, u: np.ndarray, out_commands: np.ndarray,
+                    out_diagnostics: np.ndarray) -> None:
+        """``step`` on ``u``, a float64 C-contiguous (45,) vector in INPUT_NAMES order, read in
+        place: no copy and no type test (``Atc2Controller.step``'s path; another dtype or
+        layout is a TypeError)."""
+        _step(tick, u, out_commands, out_diagnostics, self.const, self.state, _COEF,
               WHEEL_BOGIE_INDEX, self.reference, self.filters)
 
     def pack(self, inputs: Mapping[str, Any]) -> np.ndarray:

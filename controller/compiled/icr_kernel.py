@@ -111,5 +111,12 @@ class IcrKernel:
                 self._u[k] = inputs[name]
         else:
             self._u[:] = inputs
-        _step(self._u, out_commands, out_diagnostics, self.gains, self.state, _COEF,
+        self.step_vector(tick, self._u, out_commands, out_diagnostics)
+
+    def step_vector(self, tick: int, u: np.ndarray, out_commands: np.ndarray,
+                    out_diagnostics: np.ndarray) -> None:
+        """``step`` on ``u``, a float64 C-contiguous (9,) vector in INPUT_NAMES order, read in
+        place: no copy and no type test (``IcrController.step``'s path; another dtype or
+        layout is a TypeError)."""
+        _step(u, out_commands, out_diagnostics, self.gains, self.state, _COEF,
               WHEEL_BOGIE_INDEX, self._positions)

@@ -16,7 +16,8 @@ Per tick (nanoseconds):
 The tick's end is when the timer is notified: the observers notified before
 it (the result writer, the realtime pacer) count as orchestrator time.
 
-The summary gives p50 / p99 / max in microseconds for each, the total
+The summary gives mean / p50 / p99 / max in microseconds for each (the means
+add up to the mean tick), the total
 real-time factor (simulated time over the wall time of the tick loop, from
 ``start``) and a rolling one per simulated second.
 """
@@ -83,8 +84,9 @@ class TickTimer:
         out = {}
         for part, ns in zip(PARTS, (plant, bus, self._controller_ns[:n], orchestrator)):
             us = ns / 1e3
-            out[part] = ({"p50_us": float(np.percentile(us, 50)), "p99_us": float(np.percentile(us, 99)),
-                          "max_us": float(us.max())} if self.count else {})
+            out[part] = ({"mean_us": float(us.mean()), "p50_us": float(np.percentile(us, 50)),
+                          "p99_us": float(np.percentile(us, 99)), "max_us": float(us.max())}
+                         if self.count else {})
         out["rtf_total"] = self.rtf_total()
         out["rtf_rolling"] = self._rolling()
         return out
