@@ -39,6 +39,9 @@ bench: fmus
 	$(BIN)/python benchmarks/bench_lockstep.py
 	$(BIN)/python benchmarks/bench_controllers.py
 	$(BIN)/python benchmarks/bench_compiled.py
+	$(BIN)/python benchmarks/bench_controller_start.py
+	$(BIN)/python benchmarks/bench_compiled_lockstep.py
+	$(BIN)/python benchmarks/bench_results.py
 	$(BIN)/python benchmarks/bench_scm.py
 
 clean:

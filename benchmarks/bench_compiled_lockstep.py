@@ -15,7 +15,8 @@ selecting the inputs, the copies of commands and diagnostics); ``kernel_step_med
 the compiled kernel's step alone, timed in this process on the inputs the run recorded, so
 that ``controller - kernel`` is that session work. The issue's bars: ATC2 rtf_total >= 20,
 ICR >= 25, overhead <= 3 us. Nothing is pinned to a CPU; the 1-minute load average before
-the runs is reported (these machines' 2 cores are shared).
+and after the runs is reported (these machines' 2 cores are shared: a load above about 1
+besides the run makes the figures those of contention).
 
 Prints a table, and ONE JSON object on the last line.
 
@@ -100,7 +101,9 @@ def main() -> int:
         result[f"{name}_compiled"] = run(name, True, args.duration)
         if args.baseline_duration > 0:
             result[f"{name}_numpy"] = run(name, False, args.baseline_duration)
-    print(f"Nominal scenario over shm, per tick (us), load {result['loadavg_1min']:.2f}")
+    result["loadavg_1min_after"] = os.getloadavg()[0]
+    print(f"Nominal scenario over shm, per tick (us), load {result['loadavg_1min']:.2f} before, "
+          f"{result['loadavg_1min_after']:.2f} after")
     print(f"{'run':14s} {'sim s':>6s} {'rtf_total':>9s} {'tick':>7s} {'plant':>7s} {'ctrl':>7s} "
           f"{'bus':>6s} {'orch':>6s} {'overhead':>8s} {'(p50)':>6s} {'kernel':>7s}")
     for key, r in result.items():

@@ -118,11 +118,17 @@ def test_a_compiled_closed_loop_over_shm_equals_the_numpy_run(tmp_path, controll
     assert rel[worst] <= CLOSED_LOOP_TOL, f"{numpy_run.column_names[worst]}: {rel[worst]:.3g} of its range"
 
 
-def test_warm_loads_a_warm_cache_without_compiling():
-    """``make fmus`` warmed the cache: the kernels load, nothing is compiled."""
+def test_a_warmed_cache_is_loaded_by_a_fresh_process():
+    """Once ``warm`` has run (``make fmus`` runs ``rover-cosim controller warm``), a new process
+    loads every kernel from numba's cache: nothing is compiled."""
     for name in cache.KERNELS:
+        cache.warm(name)
         assert cache.is_warm(name)
-        assert not cache.warm(name).compiled
+    result = subprocess.run([str(CLI), "controller", "warm"], cwd=REPO, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert [line.split(" in ")[0] for line in result.stdout.splitlines()] == [
+        f"{name}: kernel loaded from numba's cache" for name in cache.KERNELS]
 
 
 @pytest.mark.slow
