@@ -50,7 +50,9 @@ class ControllerSession:
         start = time.perf_counter_ns()
         tick = self._sensor.decode(payload)
         try:
-            np.take(self._sensor.values, self._select, out=self._inputs)
+            # the handshake's selector is always in range: mode "clip" does not buffer ``out``
+            # as "raise" does (with the np.take function's dispatch, 1.8 us per tick against 0.4)
+            self._sensor.values.take(self._select, out=self._inputs, mode="clip")
             self._outputs[:] = self.controller.step(tick, self._inputs)
             if self._diagnostics.size:
                 self._diagnostics[:] = self.controller.diagnostic_values()

@@ -35,7 +35,8 @@ from .scenario import Scenario
 from .transport import TransportError, TransportTimeout
 from .trajectory import ReferenceTrajectory, TrajectoryStep, trajectory_signals
 
-HANDSHAKE_TIMEOUT_S = 30.0  # the controller process imports numpy & co. first
+HANDSHAKE_TIMEOUT_S = 30.0  # the controller process imports numpy & co. first (and loads a compiled
+                            # kernel from the cache the orchestrator warmed: Controller.prepare)
 TRAJECTORY_BLOCK = 1000     # ticks of the reference trajectory computed at a time
 
 
