@@ -127,7 +127,7 @@ SOIL_FILE = "soil.parquet"
 
 def write_soil_surface(plant: FmuPlant, out_dir: Path) -> int:
     """``soil.parquet`` in ``out_dir``: the soil grid's touched nodes at the end of the run
-    (x, y, h0, surface; m, inertial), when the plant has wheels on the SCM grid. Returns
+    (x, y, h0, surface; m, inertial), when the plant has a soil grid (SCM). Returns
     the number of nodes written (0: no file)."""
     soil = plant.soil_surface()
     if not soil or not len(soil["x"]):
