@@ -150,7 +150,7 @@ class FmuPlant:
         """The deformed soil of a plant on the SCM grid (docs/scm.md): per touched node its
         inertial ``x``, ``y``, the initial surface ``h0`` and the ``surface`` now (m). None
         for an FMU without a soil grid (its runtime lacks ``cosim_soil_surface_nodes``, a
-        function outside FMI), empty arrays if no wheel is on the grid."""
+        function outside FMI), empty arrays if nothing is on the grid."""
         try:
             nodes = self._fmu.dll.cosim_soil_surface_nodes
         except AttributeError:
