@@ -191,9 +191,12 @@ def test_endpoint_in_use_is_a_user_error():
 @pytest.mark.slow
 def test_ctrl_c_flushes_and_exits_130(tmp_path):
     out = tmp_path / "r"
+    # SIGINT back to its default in the child: a suite started in the background (a shell's
+    # `cmd &`) passes SIGINT on ignored, and Python then installs no KeyboardInterrupt for it
     process = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(RIG),
                                 "--stop-time", "600", "--out", str(out)], cwd=REPO,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not _session_open(out):
         time.sleep(0.2)
