@@ -60,7 +60,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from controller.rover_level import rpy_matrix  # 0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)
 
-from ..core.plant import extract_with_resources
+from ..core.plant import _logging_callbacks, extract_with_resources
 from ..core.plant_profile import PlantStartError
 
 #: the start parameters this module computes, in the order of the unknowns
@@ -176,7 +176,9 @@ class _Evaluator:
         self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._unzipped,
                               modelIdentifier=description.coSimulation.modelIdentifier,
                               instanceName="rover_start")
-        self._fmu.instantiate()
+        self._log: list[str] = []
+        self._callbacks = _logging_callbacks(self._log)   # kept alive with the instance
+        self._fmu.instantiate(callbacks=self._callbacks)
         self._read = [self._vr[n] for n in _RESIDUALS]
 
     def _parameter_values(self, names: list[str]) -> list[float]:
@@ -219,7 +221,11 @@ class _Evaluator:
         self._fmu.setupExperiment(startTime=0.0)
         self._fmu.setReal([self._vr[n] for n in parameters], list(parameters.values()))
         self._fmu.enterInitializationMode()
-        self._fmu.exitInitializationMode()
+        try:
+            self._fmu.exitInitializationMode()
+        except Exception:   # fmpy's FMICallException; the FMU logged why (a parameter's range)
+            raise StartError("plant.parameters: the plant refuses them: "
+                             + ("; ".join(self._log) or "fmi2ExitInitializationMode failed")) from None
         raw = np.array(self._fmu.getReal(self._read))
         normals = raw[12:30].reshape(6, 3) @ rpy_matrix(raw[9:12]).T    # rover -> inertial axes
         return {"force": raw[0:3], "moment": raw[3:6], "bogie": raw[6:9], "rpy": raw[9:12],
