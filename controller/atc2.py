@@ -11,7 +11,10 @@ Per tick, from the plant's sensors and the reference trajectory:
    states through the contact model and (4.13));
 3. allocation: u~* to the twelve tangential wheel forces in the s-frames,
    least squares plus the null-space degrees of freedom rho optimized for
-   traction every N ticks (4.40)-(4.47), or rho = 0 with ``optimize = false``;
+   traction every N ticks (4.40)-(4.47), or rho = 0 with ``optimize = false``; with
+   ``allocation = "constrained"`` then taken into the wheels' friction and actuator limits
+   (``wheel_force_limits``, ``constrained_allocation``; beyond the dissertation), the axes
+   it cannot realise held in the rover level's integrator;
 4. wheel level: per wheel, the force trajectory and its two derivatives by
    filtering (Section 4.5), the contact-point velocity and its derivatives by
    filtered differentiation (Section 4.6), and the feedback linearization with
@@ -38,6 +41,7 @@ from . import wheel_ground_model
 from .allocation import Allocation
 from .allocation_matrix import allocation_matrix
 from .base import Controller
+from .constrained_allocation import ConstrainedAllocation
 from .derivative_filter import DerivativeFilter
 from .drive_force_observer import DEFAULT_OMEGA, DriveForceObserver
 from . import kinematics
@@ -48,6 +52,7 @@ from .rover_level import K_R0, K_RI, TERM_NAMES, WINDUP_THRESHOLD, RoverLevelCon
 from .rover_signals import GROUPS, reference
 from .signals import PortLayout, Signal
 from .traction_optimizer import DEFAULT_TAU, DEFAULT_UPDATE_EVERY
+from .wheel_force_limits import POLYGON_SIDES, TRACTION_LIMIT, Limit, LimitBuilder, LimitParameters
 from .wheel_level import WheelLevelController
 
 WHEELS = range(1, 7)
@@ -94,6 +99,18 @@ DIAGNOSTIC_LAYOUT = PortLayout(
                              "(4.47) failed at this tick; the last good rho kept"),),
     F_x_bias=_per_wheel("F_x_bias", "N", "drive-force observer: real less modelled F_c,x (0 when off)"))
 DIAGNOSTICS = DIAGNOSTIC_LAYOUT.signals
+CONSTRAINED_LAYOUT = PortLayout(
+    F_u=_wheel_forces("F_u", "wheel force of (4.45) before the limits"),
+    stage=(Signal("atc2.alloc_stage", "1", "constrained allocation: 1 u~* met, 2 T_z short, "
+                  "3-4 F_x, F_y short as well, 0 solver failed"),),
+    shortfall=_per_axis("shortfall", "u~* less what the limited wheel forces realise"),
+    active_friction=_per_wheel("active_friction", "1", "the wheel's friction limit binds"),
+    active_drive=_per_wheel("active_drive", "1", "the wheel's drive-torque limit binds"),
+    active_steering=_per_wheel("active_steering", "1", "the wheel's steering-rate limit binds"),
+    iterations=(Signal("atc2.alloc_iterations", "1", "active-set iterations of the tick"),))
+"""The diagnostics ``allocation = "constrained"`` adds after DIAGNOSTIC_LAYOUT's."""
+SATURATION_TOLERANCE = 1e-3
+"""N (N m for T_z): a shortfall of u~* above this marks its axis saturated for the integrator."""
 
 
 class Atc2Parameters(ControllerParameters):
@@ -122,6 +139,20 @@ class Atc2Parameters(ControllerParameters):
                                            "the dissertation")
     observer_omega: real(gt=0) = parameter(DEFAULT_OMEGA, "frequency of the drive-force "
                                            "observer's filter", "rad/s")
+    allocation: Literal["dissertation", "constrained"] = parameter(
+        "dissertation", "the allocation (4.45) as it is, or taken into the wheels' friction and "
+        "actuator limits by a QP per tick (docs/constrained-allocation.md; not in the dissertation)")
+    objective: Literal["traction", "minmax"] = parameter(
+        "traction", "constrained allocation: nearest to (4.45) in the metric of (4.47), or the "
+        "largest traction usage (5.6) minimised")
+    traction_limit: real(gt=0) = parameter(TRACTION_LIMIT, "constrained allocation: the "
+                                           "largest traction usage |F_T|/F_N of a wheel "
+                                           "(default tan 28 deg, mu_x of (3.78))", "1")
+    friction_polygon_sides: count(ge=4) = parameter(POLYGON_SIDES, "constrained allocation: "
+                                                    "edges of the inscribed friction polygon", "1")
+    steering_rate_limit: Flag = parameter(True, "constrained allocation: bound the change of "
+                                          "each wheel's lateral force per tick by the steering "
+                                          "rate limit (0.24 rad/s, Table 5.3)")
     compiled: Flag = parameter(False, "run each tick in the compiled kernel "
                                "(controller.compiled, numba) instead of numpy: the same "
                                "equations, equal to rounding; needs solver = \"closed-form\"")
@@ -133,6 +164,9 @@ class Atc2Parameters(ControllerParameters):
         if value and info.data.get("solver") == "scipy":
             raise ValueError('the compiled kernel solves (4.47) in closed form only '
                              '(solver = "scipy" runs in numpy: compiled = false)')
+        if value and info.data.get("allocation") == "constrained":
+            raise ValueError('the compiled kernel has no constrained allocation '
+                             '(allocation = "constrained" runs in numpy: compiled = false)')
         return value
 
 
@@ -154,6 +188,8 @@ class Atc2Controller(Controller):
     def reset(self, params: Atc2Parameters, dt: float) -> None:
         self.dt = dt
         self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
+        constrained = params.allocation == "constrained"
+        self.diagnostics = DIAGNOSTICS + (CONSTRAINED_LAYOUT.signals if constrained else ())
         self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
         self.kernel = None
         if params.compiled:
@@ -164,7 +200,13 @@ class Atc2Controller(Controller):
         self.rover = RoverLevelController(params.k_r0, params.k_rI,
                                           windup_threshold=params.windup_threshold)
         self.allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize,
-                                     params.solver)
+                                     params.solver,
+                                     ConstrainedAllocation(params.objective) if constrained else None)
+        self.limits = LimitBuilder(LimitParameters(
+            traction_limit=params.traction_limit, polygon_sides=params.friction_polygon_sides,
+            steering_rate=params.steering_rate_limit), dt) if constrained else None
+        self.constrained_diag = CONSTRAINED_LAYOUT.allocate() if constrained else None
+        self._saturated = None
         self.wheels = WheelLevelController()
         self.force_filter = DerivativeFilter(params.force_filter_omega, dt)
         self.velocity_filter = DerivativeFilter(params.velocity_filter_omega, dt)
@@ -193,14 +235,23 @@ class Atc2Controller(Controller):
         windup = self._windup_delta(delta, F_c, q_b)
         y = np.array([v_r[0], v_r[1], w_r[2]])
         u_tilde = self.rover.step(y, y_ref, dy_ref, np.concatenate([v_r, w_r, rpy]), q_b, F_N,
-                                  self.dt, windup, force_map=kin.rover_force_map[:, 2::3])  # (4.23)
-        F_T = self.allocation.step(u_tilde, q_b, F_N, tick)                      # (4.45)
+                                  self.dt, windup, force_map=kin.rover_force_map[:, 2::3],
+                                  saturated=self._saturated)                     # (4.23)
+        limits = None if self.limits is None else self.limits.limits(
+            F_N, omega, delta, v_c, self._x_last(F_N))
+        F_T = self.allocation.step(u_tilde, q_b, F_N, tick, limits)              # (4.45)
         f, df, ddf = self.force_filter.step(F_T.reshape(6, 2))                   # Section 4.5
         vc, dvc, ddvc = self.velocity_filter.step(v_c)                          # Section 4.6
         T_drive, T_steer = self.wheels.step(f, df, ddf, states, vc, dvc, ddvc, F_N, self.dt, self._bias)
         self._u_tilde = u_tilde
         self._record(F_N)
         return np.concatenate([T_drive, T_steer])
+
+    def _x_last(self, F_N: np.ndarray) -> np.ndarray | None:
+        """The wheel forces allocated at the last tick in this tick's traction-usage
+        coordinates (``wheel_force_limits``), None at the first tick."""
+        d = self.allocation.diagnostics
+        return None if d is None else d.F_T / np.repeat(np.maximum(F_N, 1.0), 2)
 
     def _windup_delta(self, delta, F_c, q_b) -> np.ndarray | None:
         """u~* of the last tick less the rover forces the wheels achieve now (4.13), from the
@@ -221,6 +272,22 @@ class Atc2Controller(Controller):
         out.optimizer_failed[0] = d.optimizer_failed
         if self._bias is not None:
             out.F_x_bias[:] = self._bias
+        if self.constrained_diag is not None:
+            self._record_constrained(d)
+
+    def _record_constrained(self, d) -> None:
+        """The constrained allocation's diagnostics, and the axes it left short (held in the
+        integrator at the next tick)."""
+        c, out, kind, wheel = self.allocation.constrained.diagnostics, self.constrained_diag, \
+            self.limits.kind, self.limits.wheel
+        out.F_u[:], out.stage[0], out.shortfall[:] = d.F_u, c.stage, c.shortfall
+        for slot, limit in ((out.active_friction, Limit.FRICTION), (out.active_drive, Limit.DRIVE),
+                            (out.active_steering, Limit.STEERING)):
+            slot[:] = np.bincount(wheel[c.active & (kind == limit)], minlength=6) > 0
+        out.iterations[0] = c.iterations
+        self._saturated = np.abs(c.shortfall) > SATURATION_TOLERANCE
 
     def diagnostic_values(self) -> np.ndarray:
+        if self.constrained_diag is not None:
+            return np.concatenate([self.diag.values, self.constrained_diag.values])
         return self.diag.values.copy()

@@ -22,7 +22,9 @@ Anti-windup (Section 4.2.1): the caller passes ``windup_delta``, the difference
 between the desired and the estimated achieved rover forces (measured wheel
 states -> contact model -> allocation (4.13)); the integrator input
 ``(y_r - y_r*)`` of every channel whose ``|delta|`` exceeds its threshold is set to
-zero for that step. The dissertation gives no threshold; the default
+zero for that step; so is that of every channel in ``saturated``, the axes a constrained
+allocation could not realise at the last tick (``constrained_allocation``, beyond the
+dissertation). The dissertation gives no threshold; the default
 ``WINDUP_THRESHOLD = (10 N, 10 N, 0.5 N m)`` is about 1 % of the rover weight for
 the forces and half the largest yaw torque of Figure 5.4; a tuning parameter.
 """
@@ -156,17 +158,20 @@ class RoverLevelController:
         self.integrator_held = np.zeros(3, dtype=bool)
 
     def step(self, y, y_ref, dy_ref, x_r, q_b, F_N, dt: float, windup_delta=None,
-             force_map=None) -> np.ndarray:
+             force_map=None, saturated=None) -> np.ndarray:
         """One controller period: integrate the output error (unless held by the anti-windup)
         and return u~_r* (4.23). y, y_ref, dy_ref (3,): [v_x, v_y, w_z] and y*_dot; x_r (9,);
         q_b (3,) rad; F_N (6,) N, e.g. the quasi-static estimate (3.76); windup_delta (3,)
         desired minus estimated achieved [F_x, F_y, T_z], None for no anti-windup;
-        force_map optionally J_F,N^T(q_b) (6, 6) if the caller has J_F^T anyway (allocation)."""
+        force_map optionally J_F,N^T(q_b) (6, 6) if the caller has J_F^T anyway (allocation);
+        saturated (3,) bool, axes to hold as well (None: none)."""
         error = np.asarray(y, dtype=float) - y_ref
         if windup_delta is None:
             self.integrator_held = np.zeros(3, dtype=bool)
         else:
             self.integrator_held = np.abs(windup_delta) > self.windup_threshold
+        if saturated is not None:
+            self.integrator_held = self.integrator_held | saturated
         self.integral = self.integral + np.where(self.integrator_held, 0.0, error) * dt
         parts = control_terms(y, y_ref, dy_ref, self.integral, x_r, q_b, F_N, self.k0, self.kI,
                               self.B_r, self._V_inv, force_map)

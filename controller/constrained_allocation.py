@@ -1,0 +1,188 @@
+"""Allocation with limits: the wheel forces of (4.45) made to respect ``wheel_force_limits``.
+
+In traction-usage coordinates x = D^-1 ^sF_c,T, D = diag(F_N,1, F_N,1, ..., F_N,6) (the
+weighting of (4.47): ||x_i|| is the traction usage zeta_i (5.6)), the rover-level demand
+u~* = G_a D x (4.40) and the limits lower <= A x <= upper, per tick:
+
+* ``objective = "traction"``: the point nearest (in the metric of (4.47)) to the
+  dissertation's allocation x_u = D^-1 (F_LS + N rho) (4.45),
+
+      min ||x - x_u||^2  s.t.  G_a D x = u~*,  lower <= A x <= upper.
+
+  With rho = rho*(4.47) at this tick (``update_every = 1``, ``rho_tau = 0``) this is (4.47)
+  as printed: on the affine set G_a D x = u~*, J = ||x||^2 = ||x_u||^2 + ||x - x_u||^2
+  because x_u is J's minimiser there. When no limit binds, x = x_u: the dissertation's
+  allocation unchanged.
+* ``objective = "minmax"``: the largest traction usage, the soil-failure risk of the worst
+  wheel, minimised (in the friction polygon's norm, ``wheel_force_limits``), ties broken
+  towards x_u:
+
+      min t + eps ||x - x_u||^2  s.t.  n_k . x_i <= t (all k, i),  G_a D x = u~*,  limits.
+
+Where the limits make u~* unreachable, it is met as far as they allow, by priority (yaw
+last, as PX4's sequential desaturation): stage 2 keeps F_x, F_y exact and minimises the
+T_z shortfall; if F_x, F_y cannot both be met either, stage 3 minimises their shortfall and
+stage 4 then the T_z shortfall with F_x, F_y held at what stage 3 reached. A shortfall e
+enters the objective as ``SLACK_WEIGHT`` (e / ``SLACK_SCALE``)^2, so each stage is
+lexicographic to about 1e-6 of the shortfall.
+
+The QPs are solved by DAQP (a dual active-set method, Arnstroem, Bemporad, Axehill 2022),
+one workspace per stage kept across ticks and warm-started from the last active set;
+quadprog (Goldfarb-Idnani), compared in ``benchmarks/bench_constrained_allocation.py``,
+cannot be warm-started and was slower here (figures in the benchmark's output).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+import daqp
+import numpy as np
+
+from .traction_optimizer import MIN_NORMAL_FORCE
+from .wheel_force_limits import ForceLimits, Limit
+
+Objective = Literal["traction", "minmax"]
+MINMAX_REGULARIZATION = 1e-3
+"""eps of the min-max objective: moves t by about eps ||x - x_u|| (~1e-4 of the usage)."""
+T_REGULARIZATION = 1e-8
+"""Hessian entry of t (DAQP needs a positive definite H)."""
+SLACK_WEIGHT = 1e6
+"""Weight of a shortfall of u~* (in units of ``SLACK_SCALE``) against the objective (~1e-2)."""
+SLACK_SCALE = 100.0   # N (and N m): the order of a wheel's normal force
+INFINITY = 1e30   # DAQP's bound for "no bound"
+EQUALITY, INEQUALITY = 5, 0   # DAQP's constraint senses
+INFEASIBLE = -1               # DAQP's exit flag for an infeasible problem
+N_X = 12                      # x: two force components per wheel (4.41)
+SLACKS = {1: (), 2: (2,), 3: (0, 1), 4: (2,)}
+"""The axes of u~* (F_x, F_y, T_z) that have a shortfall variable in each stage."""
+ROWS_U = {1: (0, 1, 2), 2: (0, 1, 2), 3: (0, 1), 4: (0, 1, 2)}
+"""The axes of u~* that are rows of each stage (stage 3 leaves T_z free)."""
+
+
+@dataclasses.dataclass
+class ConstrainedDiagnostics:
+    """What ``ConstrainedAllocation.solve`` did at the last tick."""
+    stage: int                 # 1: u~* met; 2: yaw short; 3-4: F_x, F_y short as well; 0 failed
+    shortfall: np.ndarray      # (3,) u~* - G_a F (N, N, N m)
+    active: np.ndarray         # (m,) bool, the limit rows that bind
+    iterations: int            # active-set iterations of all stages
+    failed: bool               # the solver failed; the unconstrained forces were returned
+
+
+class StageQP:
+    """The QP of one stage (module docstring), min 0.5 z' H z + f' z s.t. lower <= A z <= upper
+    (``sense`` EQUALITY rows equal), over z = [x (12), t (min-max only), shortfalls]. Rows: the
+    limits, then (min-max) n_k . x_i - t <= 0, then the axes of u~*. H and the constant rows
+    are built once; ``fill`` writes the rest in place."""
+
+    def __init__(self, stage: int, minmax: bool, limits: ForceLimits):
+        self.stage, self.minmax = stage, minmax
+        self.n_t, slack, rows_u = int(minmax), SLACKS[stage], ROWS_U[stage]
+        n = N_X + self.n_t + len(slack)
+        self.eps = MINMAX_REGULARIZATION if minmax else 1.0
+        self.H = np.zeros((n, n))
+        self.H[:N_X, :N_X] = 2.0 * self.eps * np.eye(N_X)                 # eps ||x - x_u||^2
+        self.f = np.zeros(n)
+        if minmax:
+            self.H[N_X, N_X], self.f[N_X] = T_REGULARIZATION, 1.0          # + t
+        for k in range(len(slack)):                                          # + w (e / scale)^2
+            self.H[N_X + self.n_t + k, N_X + self.n_t + k] = 2.0 * SLACK_WEIGHT / SLACK_SCALE**2
+        self.m = m = len(limits.kind)
+        friction = np.flatnonzero(limits.kind == 0)
+        n_minmax = len(friction) if minmax else 0
+        self.u_rows = np.arange(m + n_minmax, m + n_minmax + len(rows_u))
+        self.rows_u = np.array(rows_u)
+        self.A = np.zeros((m + n_minmax + len(rows_u), n))
+        self.lower = np.full(len(self.A), -INFINITY)
+        self.upper = np.zeros(len(self.A))
+        if minmax:                                                           # n_k . x_i - t <= 0
+            self.A[m:m + n_minmax, :N_X] = limits.A[friction]
+            self.A[m:m + n_minmax, N_X] = -1.0
+        for k, axis in enumerate(slack):                                     # G_a D x - e = u~*
+            self.A[self.u_rows[rows_u.index(axis)], N_X + self.n_t + k] = -1.0
+        self.sense = np.full(len(self.A), INEQUALITY, dtype=np.int32)
+        self.sense[self.u_rows] = EQUALITY
+
+    def fill(self, x_u: np.ndarray, GD: np.ndarray, target: np.ndarray, limits: ForceLimits) -> None:
+        """This tick's data: x_u (12,), G_a D (3, 12), the targets of u~*'s rows (3,), limits."""
+        m = self.m
+        self.f[:N_X] = -2.0 * self.eps * x_u
+        self.A[:m, :N_X] = limits.A
+        np.maximum(limits.lower, -INFINITY, out=self.lower[:m])
+        np.minimum(limits.upper, INFINITY, out=self.upper[:m])
+        self.A[self.u_rows, :N_X] = GD[self.rows_u]
+        self.lower[self.u_rows] = self.upper[self.u_rows] = target[self.rows_u]
+
+
+class ConstrainedAllocation:
+    """``solve(F_u, G, u, F_N, limits) -> F`` (12,): ``F_u`` (12,) the unconstrained forces
+    (4.45), ``G`` (3, 12) G_a, ``u`` (3,) u~*, ``F_N`` (6,) the normal force estimate,
+    ``limits`` a ``ForceLimits`` (the same rows every tick); ``diagnostics`` after."""
+
+    def __init__(self, objective: Objective = "traction"):
+        if objective not in ("traction", "minmax"):
+            raise ValueError(f"objective must be 'traction' or 'minmax', got {objective!r}")
+        self.objective = objective
+        self.reset()
+
+    def reset(self) -> None:
+        self._stages: dict[int, tuple[StageQP, daqp.Model | None]] = {}
+        self.diagnostics: ConstrainedDiagnostics | None = None
+
+    def solve(self, F_u: np.ndarray, G: np.ndarray, u: np.ndarray, F_N: np.ndarray,
+              limits: ForceLimits) -> np.ndarray:
+        d = np.repeat(np.maximum(np.asarray(F_N, dtype=float), MIN_NORMAL_FORCE), 2)
+        x_u, GD, target = F_u / d, G * d, np.asarray(u, dtype=float)
+        iterations = 0
+        for stage in (1, 2, 3):
+            z, lam, status, its = self._run(stage, x_u, GD, target, limits)
+            iterations += its
+            if status != INFEASIBLE:
+                break
+        if status < 0:
+            return self._fail(F_u, G, target, limits, iterations)
+        if stage == 3:       # F_x, F_y as close as they go; then the yaw with them held
+            held = target.copy()
+            held[:2] = GD[:2] @ z[:N_X]
+            z4, lam4, status4, its = self._run(4, x_u, GD, held, limits)
+            iterations += its
+            if status4 >= 0:
+                z, lam, stage = z4, lam4, 4
+        F = z[:N_X] * d
+        self.diagnostics = ConstrainedDiagnostics(
+            stage=stage, shortfall=target - G @ F, active=lam[:len(limits.kind)] != 0.0,
+            iterations=iterations, failed=False)
+        return F
+
+    def problem(self, stage: int, F_u: np.ndarray, G: np.ndarray, u: np.ndarray,
+                F_N: np.ndarray, limits: ForceLimits) -> StageQP:
+        """The QP of ``stage`` for these data (for tests and the solver comparison)."""
+        d = np.repeat(np.maximum(np.asarray(F_N, dtype=float), MIN_NORMAL_FORCE), 2)
+        qp = StageQP(stage, self.objective == "minmax", limits)
+        qp.fill(F_u / d, G * d, np.asarray(u, dtype=float), limits)
+        return qp
+
+    def _run(self, stage: int, x_u, GD, target, limits) -> tuple[np.ndarray, np.ndarray, int, int]:
+        """Solve ``stage`` in its DAQP workspace, warm from the last active set (H is constant,
+        so the update keeps its factorization)."""
+        qp, model = self._stages.get(stage, (None, None))
+        if qp is None:
+            qp = StageQP(stage, self.objective == "minmax", limits)
+        qp.fill(x_u, GD, target, limits)
+        if model is None:
+            model = daqp.Model()
+            model.setup(qp.H, qp.f, qp.A, qp.upper, qp.lower, qp.sense)
+        else:
+            model.update(f=qp.f, A=qp.A, bupper=qp.upper, blower=qp.lower)
+        z, _, status, info = model.solve()
+        # a workspace that failed starts afresh at the next tick
+        self._stages[stage] = (qp, model if status >= 0 or status == INFEASIBLE else None)
+        return z, info["lam"], int(status), int(info["iterations"])
+
+    def _fail(self, F_u, G, u, limits, iterations) -> np.ndarray:
+        self.diagnostics = ConstrainedDiagnostics(
+            stage=0, shortfall=u - G @ F_u, active=np.zeros(len(limits.kind), dtype=bool),
+            iterations=iterations, failed=True)
+        return F_u.copy()

@@ -1,0 +1,191 @@
+"""The limits of the twelve allocated wheel forces, as linear inequalities (beyond the dissertation).
+
+The dissertation's allocation (4.45) ignores the actuators' torque limits and the soil's
+friction limit; Sections 5.4 and 6.2 name this as the cause of the disturbed runs' nervous
+steering. Here the limits become rows of ``A x <= b`` on the wheel forces in traction-usage
+coordinates x_i = ^sF_ci,T / F_N,i (dimensionless, two per wheel, stacked as the forces
+(4.41)); ``constrained_allocation`` solves with them. Per wheel i, with its measured states
+(wheel rate omega_i, steering angle delta_i) and the normal force estimate F_N,i (3.76):
+
+* friction: ||x_i|| <= zeta_max, the traction usage (5.6) held below the soil's limit, as
+  the inscribed regular polygon of ``sides`` edges (conservative by 1 - cos(pi / sides)):
+
+      n_k . x_i <= zeta_max cos(pi / sides),  n_k = [cos(2 pi k / sides), sin(...)];
+
+* drive torque: in a quasi-steady wheel (I_y omega_dot << T, (3.27)) the longitudinal
+  contact force is F_c,x = T_omega / r, so the drive's rate-dependent torque range of
+  Table 5.3, T_lower(omega) <= T_omega <= T_upper(omega) with T_upper = T_max (1 - omega /
+  omega_max) for driving (T_max at rest, 0 at omega_max; braking keeps T_max), bounds the
+  force along the contact frame's x axis e_x(delta) = [cos delta, sin delta]:
+
+      T_lower(omega) / (r F_N) <= e_x(delta) . x_i <= T_upper(omega) / (r F_N);
+
+* steering: the steering torque's range falls to zero at the rate limit delta_dot_max
+  (Table 5.3), which therefore bounds the steering rate (the 24 N m reach it within
+  I_z delta_dot_max / T_max = 23 ms, fast against the 50 rad/s force filter). Turning the
+  wheel moves its force at most at the rate of the contact model's lateral force (3.86),
+  d F_c,y / d delta = F_N mu_y k_vy sech^2(k_vy v_c,y) v_c,x, plus the turn of the force
+  itself, |F_c| per rad. Per tick dt the force along the contact frame's y axis
+  e_y(delta) = [-sin delta, cos delta] can then move by at most
+
+      |e_y . (x_i - x_i,prev)| <= (mu_y k_vy sech^2(k_vy v_c,y) |v_c,x| + ||x_i,prev||)
+                                  delta_dot_max dt,
+
+  from the force allocated at the last tick x_i,prev.
+
+A failed actuator is a tighter limit (``ActuatorLimits``): a drive whose torque is scaled by
+a factor (0: none) has its torque range scaled by it, so a wheel without drive torque rolls
+free with e_x . x_i = 0 and still steers and carries lateral force; a steering that cannot
+turn has no lateral rate (its wheel still drives).
+
+Units: SI; F_N in N, omega in rad/s, delta in rad, v_c in m/s (s-frame, ``kinematics``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+import numpy as np
+
+from .bb2_geometry import N_WHEELS
+from .traction_optimizer import MIN_NORMAL_FORCE
+from .wheel_ground_model import DEFAULT_PARAMETERS, WheelGroundParameters, contact_frame_velocity
+
+DRIVE_TORQUE_MAX = 30.0     # N m, drive stall torque (Table 5.3)
+DRIVE_RATE_MAX = 1.0        # rad/s, drive no-load rate (Table 5.3)
+STEER_RATE_MAX = 0.24       # rad/s, steering no-load rate (Table 5.3)
+TRACTION_LIMIT = math.tan(math.radians(28.0))
+"""zeta_max default: mu_x = tan(phi_SS), the longitudinal friction coefficient of the contact
+model (3.78), the most traction a wheel can get from the soil in any direction it steers to."""
+POLYGON_SIDES = 16
+"""Edges of the friction polygon: 1.9 % inside the circle; 16 x 6 = 96 rows."""
+
+
+class Limit(enum.IntEnum):
+    """What a row of ``ForceLimits`` bounds."""
+    FRICTION = 0
+    DRIVE = 1
+    STEERING = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class LimitParameters:
+    """The limits' parameters (defaults: the BB2 actuators of Table 5.3, dry sand)."""
+    traction_limit: float = TRACTION_LIMIT        # zeta_max, 1
+    polygon_sides: int = POLYGON_SIDES
+    drive_torque_max: float = DRIVE_TORQUE_MAX    # N m
+    drive_rate_max: float = DRIVE_RATE_MAX        # rad/s
+    steer_rate_max: float = STEER_RATE_MAX        # rad/s
+    steering_rate: bool = True                    # include the steering rows
+    wheel: WheelGroundParameters = DEFAULT_PARAMETERS
+
+
+@dataclasses.dataclass
+class ActuatorLimits:
+    """What each wheel's actuators can still do: ``drive`` (6,) the factor on each drive's
+    torque range (1 healthy, 0 no torque), ``steering`` (6,) False for a steering that cannot
+    turn."""
+    drive: np.ndarray = dataclasses.field(default_factory=lambda: np.ones(N_WHEELS))
+    steering: np.ndarray = dataclasses.field(default_factory=lambda: np.ones(N_WHEELS, dtype=bool))
+
+
+@dataclasses.dataclass(frozen=True)
+class ForceLimits:
+    """lower <= A x <= upper on x (12,) in traction-usage coordinates; ``kind`` (m,) the
+    ``Limit`` of each row and ``wheel`` (m,) its wheel index 0-5."""
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    kind: np.ndarray
+    wheel: np.ndarray
+
+
+def drive_torque_range(omega: np.ndarray, torque_max: float = DRIVE_TORQUE_MAX,
+                       rate_max: float = DRIVE_RATE_MAX) -> tuple[np.ndarray, np.ndarray]:
+    """(T_lower, T_upper) (n,) N m at wheel rates omega (n,): T_max min(1, max(0, 1 -+ omega /
+    omega_max)) of Table 5.3, as the plant's actuator (RoverActuators.mo)."""
+    ratio = omega / rate_max          # np.clip costs ~10 us per call on six values
+    upper = torque_max * np.minimum(np.maximum(1.0 - ratio, 0.0), 1.0)
+    lower = -torque_max * np.minimum(np.maximum(1.0 + ratio, 0.0), 1.0)
+    return lower, upper
+
+
+def polygon_normals(sides: int) -> np.ndarray:
+    """The outward edge normals n_k (sides, 2) of the friction polygon, n_0 = [1, 0]."""
+    angles = 2.0 * np.pi * np.arange(sides) / sides
+    return np.column_stack([np.cos(angles), np.sin(angles)])
+
+
+class LimitBuilder:
+    """``limits(F_N, omega, delta, v_c, x_prev, actuators) -> ForceLimits`` per tick. The rows'
+    structure (order, kind, wheel, the constant friction rows) is built once and the rows
+    that move with the states are written in place: the ``ForceLimits`` returned is valid
+    until the next call."""
+
+    def __init__(self, params: LimitParameters = LimitParameters(), dt: float = 1e-3):
+        self.p, self.dt = params, dt
+        sides = params.polygon_sides
+        self.n_friction = n_f = sides * N_WHEELS
+        n_rows = n_f + N_WHEELS * (2 if params.steering_rate else 1)
+        kind = np.full(n_rows, Limit.DRIVE, dtype=int)
+        kind[:n_f] = Limit.FRICTION
+        kind[n_f + N_WHEELS:] = Limit.STEERING
+        wheel = np.concatenate([np.repeat(np.arange(N_WHEELS), sides),
+                                np.tile(np.arange(N_WHEELS), (n_rows - n_f) // N_WHEELS)])
+        A = np.zeros((n_rows, 2 * N_WHEELS))
+        normals = polygon_normals(sides)
+        for i in range(N_WHEELS):
+            A[i * sides:(i + 1) * sides, 2 * i:2 * i + 2] = normals
+        lower, upper = np.full(n_rows, -np.inf), np.empty(n_rows)
+        upper[:n_f] = params.traction_limit * math.cos(math.pi / sides)
+        self._limits = ForceLimits(A, lower, upper, kind, wheel)
+        self._drive = np.arange(n_f, n_f + N_WHEELS)
+        self._steer = np.arange(n_f + N_WHEELS, n_rows)
+        self._x_columns, self._y_columns = 2 * np.arange(N_WHEELS), 2 * np.arange(N_WHEELS) + 1
+
+    @property
+    def kind(self) -> np.ndarray:
+        """The ``Limit`` of each row (m,)."""
+        return self._limits.kind
+
+    @property
+    def wheel(self) -> np.ndarray:
+        """The wheel index 0-5 of each row (m,)."""
+        return self._limits.wheel
+
+    def limits(self, F_N: np.ndarray, omega: np.ndarray, delta: np.ndarray, v_c: np.ndarray,
+               x_prev: np.ndarray | None, actuators: ActuatorLimits | None = None) -> ForceLimits:
+        """The rows at this tick; ``x_prev`` (12,) the last allocated x (None: the steering rows
+        do not bind, e.g. at the first tick); ``actuators`` None: all healthy."""
+        p, out = self.p, self._limits
+        F_N = np.maximum(np.asarray(F_N, dtype=float), MIN_NORMAL_FORCE)
+        c, s = np.cos(delta), np.sin(delta)
+        drive, xs, ys = self._drive, self._x_columns, self._y_columns
+        out.A[drive, xs], out.A[drive, ys] = c, s                               # e_x(delta)
+        T_lower, T_upper = drive_torque_range(omega, p.drive_torque_max, p.drive_rate_max)
+        scale = 1.0 if actuators is None else actuators.drive
+        out.lower[drive] = scale * T_lower / (p.wheel.r * F_N)
+        out.upper[drive] = scale * T_upper / (p.wheel.r * F_N)
+        if p.steering_rate:
+            steer = self._steer
+            out.A[steer, xs], out.A[steer, ys] = -s, c                          # e_y(delta)
+            if x_prev is None:
+                out.lower[steer], out.upper[steer] = -np.inf, np.inf
+            else:
+                centre = -s * x_prev[0::2] + c * x_prev[1::2]
+                reach = self._lateral_reach(delta, v_c, x_prev)
+                if actuators is not None:
+                    reach = np.where(actuators.steering, reach, 0.0)
+                out.lower[steer], out.upper[steer] = centre - reach, centre + reach
+        return out
+
+    def _lateral_reach(self, delta: np.ndarray, v_c: np.ndarray, x_prev: np.ndarray) -> np.ndarray:
+        """Per tick, how far e_y . x_i can move at the steering rate limit (module docstring),
+        from the contact-frame velocity (3.80) and the lateral slope of (3.86)."""
+        w = self.p.wheel
+        v = contact_frame_velocity(delta, v_c)
+        sech = 1.0 / np.cosh(w.k_vy * v[:, 1])
+        slope = (w.mu_y * w.k_vy) * np.abs(v[:, 0]) * (sech * sech)
+        return (slope + np.hypot(x_prev[0::2], x_prev[1::2])) * (self.p.steer_rate_max * self.dt)
