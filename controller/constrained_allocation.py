@@ -41,7 +41,7 @@ import daqp
 import numpy as np
 
 from .traction_optimizer import MIN_NORMAL_FORCE
-from .wheel_force_limits import ForceLimits, Limit
+from .wheel_force_limits import ForceLimits
 
 Objective = Literal["traction", "minmax"]
 MINMAX_REGULARIZATION = 1e-3
