@@ -41,7 +41,7 @@ import daqp
 import numpy as np
 
 from .traction_optimizer import MIN_NORMAL_FORCE
-from .wheel_force_limits import ForceLimits
+from .wheel_force_limits import ForceLimits, Limit
 
 Objective = Literal["traction", "minmax"]
 MINMAX_REGULARIZATION = 1e-3
@@ -90,7 +90,7 @@ class StageQP:
         for k in range(len(slack)):                                          # + w (e / scale)^2
             self.H[N_X + self.n_t + k, N_X + self.n_t + k] = 2.0 * SLACK_WEIGHT / SLACK_SCALE**2
         self.m = m = len(limits.kind)
-        friction = np.flatnonzero(limits.kind == 0)
+        friction = np.flatnonzero(limits.kind == Limit.FRICTION)
         n_minmax = len(friction) if minmax else 0
         self.u_rows = np.arange(m + n_minmax, m + n_minmax + len(rows_u))
         self.rows_u = np.array(rows_u)
