@@ -44,6 +44,7 @@ bench: fmus
 	$(BIN)/python benchmarks/bench_results.py
 	$(BIN)/python benchmarks/bench_scm.py
 	$(BIN)/python benchmarks/bench_scm_plant.py
+	$(BIN)/python benchmarks/bench_constrained_allocation.py
 
 clean:
 	rm -rf $(VENV) fmus/build

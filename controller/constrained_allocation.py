@@ -156,13 +156,10 @@ class ConstrainedAllocation:
             iterations=iterations, failed=False)
         return F
 
-    def problem(self, stage: int, F_u: np.ndarray, G: np.ndarray, u: np.ndarray,
-                F_N: np.ndarray, limits: ForceLimits) -> StageQP:
-        """The QP of ``stage`` for these data (for tests and the solver comparison)."""
-        d = np.repeat(np.maximum(np.asarray(F_N, dtype=float), MIN_NORMAL_FORCE), 2)
-        qp = StageQP(stage, self.objective == "minmax", limits)
-        qp.fill(F_u / d, G * d, np.asarray(u, dtype=float), limits)
-        return qp
+    def last_problem(self, stage: int) -> StageQP | None:
+        """The QP of ``stage`` as filled at the last tick that ran it (for the solver
+        comparison), None if none did."""
+        return self._stages.get(stage, (None, None))[0]
 
     def _run(self, stage: int, x_u, GD, target, limits) -> tuple[np.ndarray, np.ndarray, int, int]:
         """Solve ``stage`` in its DAQP workspace, warm from the last active set (H is constant,
