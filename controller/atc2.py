@@ -14,7 +14,9 @@ Per tick, from the plant's sensors and the reference trajectory:
    traction every N ticks (4.40)-(4.47), or rho = 0 with ``optimize = false``; with
    ``allocation = "constrained"`` then taken into the wheels' friction and actuator limits
    (``wheel_force_limits``, ``constrained_allocation``; beyond the dissertation), the axes
-   it cannot realise held in the rover level's integrator;
+   it cannot realise held in the rover level's integrator; with ``fdir`` a residual per
+   actuator (``actuator_monitor``) detects and isolates faults, and with ``fdir =
+   "recover"`` the allocation takes the failed actuators' limits;
 4. wheel level: per wheel, the force trajectory and its two derivatives by
    filtering (Section 4.5), the contact-point velocity and its derivatives by
    filtered differentiation (Section 4.6), and the feedback linearization with
@@ -40,6 +42,8 @@ from pydantic import ValidationInfo, field_validator
 from . import wheel_ground_model
 from .allocation import Allocation
 from .allocation_matrix import allocation_matrix
+from .actuator_monitor import (DRIVE_THRESHOLD, PERSISTENCE, STEER_THRESHOLD, ActuatorMonitor,
+                               MonitorParameters)
 from .base import Controller
 from .constrained_allocation import ConstrainedAllocation
 from .derivative_filter import DerivativeFilter
@@ -109,6 +113,13 @@ CONSTRAINED_LAYOUT = PortLayout(
     active_steering=_per_wheel("active_steering", "1", "the wheel's steering-rate limit binds"),
     iterations=(Signal("atc2.alloc_iterations", "1", "active-set iterations of the tick"),))
 """The diagnostics ``allocation = "constrained"`` adds after DIAGNOSTIC_LAYOUT's."""
+FDIR_LAYOUT = PortLayout(
+    residual_drive=_per_wheel("residual_drive", "N.m", "drive axis residual (actuator_monitor)"),
+    residual_steer=_per_wheel("residual_steer", "N.m", "steering axis residual (actuator_monitor)"),
+    fault_drive=_per_wheel("fault_drive", "1", "drive fault detected (latched)"),
+    fault_steer=_per_wheel("fault_steer", "1", "steering fault detected (latched)"),
+    drive_factor=_per_wheel("drive_factor", "1", "torque factor assumed for the drive (1 healthy)"))
+"""The diagnostics ``fdir`` adds after those of the allocation."""
 SATURATION_TOLERANCE = 1e-3
 """N (N m for T_z): a shortfall of u~* above this marks its axis saturated for the integrator."""
 
@@ -153,6 +164,16 @@ class Atc2Parameters(ControllerParameters):
     steering_rate_limit: Flag = parameter(True, "constrained allocation: bound the change of "
                                           "each wheel's lateral force per tick by the steering "
                                           "rate limit (0.24 rad/s, Table 5.3)")
+    fdir: Literal["off", "detect", "recover"] = parameter(
+        "off", "actuator fault detection from per-axis residuals (docs/constrained-allocation.md): "
+        "off, detect only (diagnostics), or detect and reallocate with the failed actuator's "
+        "limits (needs allocation = \"constrained\")")
+    fdir_drive_threshold: real(gt=0) = parameter(DRIVE_THRESHOLD, "drive residual above which "
+                                                 "a fault is counted", "N.m")
+    fdir_steer_threshold: real(gt=0) = parameter(STEER_THRESHOLD, "steering residual above "
+                                                 "which a fault is counted", "N.m")
+    fdir_persistence: real(gt=0) = parameter(PERSISTENCE, "how long a residual must stay above "
+                                             "its threshold to latch a fault", "s")
     compiled: Flag = parameter(False, "run each tick in the compiled kernel "
                                "(controller.compiled, numba) instead of numpy: the same "
                                "equations, equal to rounding; needs solver = \"closed-form\"")
@@ -167,6 +188,17 @@ class Atc2Parameters(ControllerParameters):
         if value and info.data.get("allocation") == "constrained":
             raise ValueError('the compiled kernel has no constrained allocation '
                              '(allocation = "constrained" runs in numpy: compiled = false)')
+        if value and info.data.get("fdir") != "off":
+            raise ValueError('the compiled kernel has no fault detection (fdir runs in numpy: '
+                             'compiled = false)')
+        return value
+
+    @field_validator("fdir")
+    @classmethod
+    def _recovery_needs_limits(cls, value: str, info: ValidationInfo) -> str:
+        """Recovery reallocates through the constrained allocation's limits."""
+        if value == "recover" and info.data.get("allocation") != "constrained":
+            raise ValueError('recovery reallocates with limits: it needs allocation = "constrained"')
         return value
 
 
@@ -189,7 +221,9 @@ class Atc2Controller(Controller):
         self.dt = dt
         self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
         constrained = params.allocation == "constrained"
-        self.diagnostics = DIAGNOSTICS + (CONSTRAINED_LAYOUT.signals if constrained else ())
+        monitored = params.fdir != "off"
+        self.diagnostics = DIAGNOSTICS + (CONSTRAINED_LAYOUT.signals if constrained else ()) \
+            + (FDIR_LAYOUT.signals if monitored else ())
         self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
         self.kernel = None
         if params.compiled:
@@ -207,6 +241,12 @@ class Atc2Controller(Controller):
             steering_rate=params.steering_rate_limit), dt) if constrained else None
         self.constrained_diag = CONSTRAINED_LAYOUT.allocate() if constrained else None
         self._saturated = None
+        self.monitor = ActuatorMonitor(MonitorParameters(
+            drive_threshold=params.fdir_drive_threshold, steer_threshold=params.fdir_steer_threshold,
+            persistence=params.fdir_persistence), dt) if monitored else None
+        self.recover = params.fdir == "recover"
+        self.fdir_diag = FDIR_LAYOUT.allocate() if monitored else None
+        self._T_steer = np.zeros(6)
         self.wheels = WheelLevelController()
         self.force_filter = DerivativeFilter(params.force_filter_omega, dt)
         self.velocity_filter = DerivativeFilter(params.velocity_filter_omega, dt)
@@ -229,6 +269,12 @@ class Atc2Controller(Controller):
         v_c = kin.contact_velocities(np.concatenate([v_r, w_r, qd_b]))           # (3.5)
         states = np.column_stack([omega, delta, delta_dot])
         F_c = wheel_ground_model.contact_forces(omega, delta, v_c, F_N)          # (3.89), (3.90)
+        actuators = None
+        if self.monitor is not None:          # on the model's forces, before the observer's bias
+            self.monitor.step(omega, delta_dot, T_applied, self._T_steer, F_c)
+            if self.recover:
+                actuators = self.monitor.limits()
+                actuators.force = F_c.copy()
         if self.observer is not None:
             self._bias = self.observer.step(omega, T_applied, F_c[:, 0])         # (3.27)
             F_c[:, 0] += self._bias
@@ -238,12 +284,12 @@ class Atc2Controller(Controller):
                                   self.dt, windup, force_map=kin.rover_force_map[:, 2::3],
                                   saturated=self._saturated)                     # (4.23)
         limits = None if self.limits is None else self.limits.limits(
-            F_N, omega, delta, v_c, self._x_last(F_N))
+            F_N, omega, delta, v_c, self._x_last(F_N), actuators)
         F_T = self.allocation.step(u_tilde, q_b, F_N, tick, limits)              # (4.45)
         f, df, ddf = self.force_filter.step(F_T.reshape(6, 2))                   # Section 4.5
         vc, dvc, ddvc = self.velocity_filter.step(v_c)                          # Section 4.6
         T_drive, T_steer = self.wheels.step(f, df, ddf, states, vc, dvc, ddvc, F_N, self.dt, self._bias)
-        self._u_tilde = u_tilde
+        self._u_tilde, self._T_steer = u_tilde, T_steer
         self._record(F_N)
         return np.concatenate([T_drive, T_steer])
 
@@ -274,6 +320,11 @@ class Atc2Controller(Controller):
             out.F_x_bias[:] = self._bias
         if self.constrained_diag is not None:
             self._record_constrained(d)
+        if self.fdir_diag is not None:
+            m, f = self.monitor, self.fdir_diag
+            f.residual_drive[:], f.residual_steer[:] = m.residual_drive, m.residual_steer
+            f.fault_drive[:], f.fault_steer[:] = m.drive_fault, m.steer_fault
+            f.drive_factor[:] = m.drive_factor
 
     def _record_constrained(self, d) -> None:
         """The constrained allocation's diagnostics, and the axes it left short (held in the
@@ -288,6 +339,5 @@ class Atc2Controller(Controller):
         self._saturated = np.abs(c.shortfall) > SATURATION_TOLERANCE
 
     def diagnostic_values(self) -> np.ndarray:
-        if self.constrained_diag is not None:
-            return np.concatenate([self.diag.values, self.constrained_diag.values])
-        return self.diag.values.copy()
+        extra = [d.values for d in (self.constrained_diag, self.fdir_diag) if d is not None]
+        return np.concatenate([self.diag.values, *extra]) if extra else self.diag.values.copy()

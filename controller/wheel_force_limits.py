@@ -34,9 +34,13 @@ coordinates x_i = ^sF_ci,T / F_N,i (dimensionless, two per wheel, stacked as the
   from the force allocated at the last tick x_i,prev.
 
 A failed actuator is a tighter limit (``ActuatorLimits``): a drive whose torque is scaled by
-a factor (0: none) has its torque range scaled by it, so a wheel without drive torque rolls
-free with e_x . x_i = 0 and still steers and carries lateral force; a steering that cannot
-turn has no lateral rate (its wheel still drives).
+a factor k has its torque range scaled by k; a drive that gives none (k = 0: lost, or
+blocked) leaves its wheel the longitudinal force it has now, e_x . x_i = F_c,x / F_N from the
+contact model at the measured states (about 0 for a free-rolling wheel, the sliding force
+for a blocked one), and the wheel still steers and carries lateral force; a steering that
+cannot turn leaves the lateral force it has now, e_y . x_i = F_c,y / F_N, and its wheel
+still drives. The steering rows are there for this even without ``steering_rate``
+(unbounded for healthy wheels then).
 
 Units: SI; F_N in N, omega in rad/s, delta in rad, v_c in m/s (s-frame, ``kinematics``).
 """
@@ -78,7 +82,7 @@ class LimitParameters:
     drive_torque_max: float = DRIVE_TORQUE_MAX    # N m
     drive_rate_max: float = DRIVE_RATE_MAX        # rad/s
     steer_rate_max: float = STEER_RATE_MAX        # rad/s
-    steering_rate: bool = True                    # include the steering rows
+    steering_rate: bool = True                    # bound the steering rows by the rate
     wheel: WheelGroundParameters = DEFAULT_PARAMETERS
 
 
@@ -86,9 +90,11 @@ class LimitParameters:
 class ActuatorLimits:
     """What each wheel's actuators can still do: ``drive`` (6,) the factor on each drive's
     torque range (1 healthy, 0 no torque), ``steering`` (6,) False for a steering that cannot
-    turn."""
+    turn, ``force`` (6, 2) N the contact-frame forces the model gives at the measured states
+    (what a failed actuator's wheel keeps; zeros if not given)."""
     drive: np.ndarray = dataclasses.field(default_factory=lambda: np.ones(N_WHEELS))
     steering: np.ndarray = dataclasses.field(default_factory=lambda: np.ones(N_WHEELS, dtype=bool))
+    force: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((N_WHEELS, 2)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,7 +134,7 @@ class LimitBuilder:
         self.p, self.dt = params, dt
         sides = params.polygon_sides
         self.n_friction = n_f = sides * N_WHEELS
-        n_rows = n_f + N_WHEELS * (2 if params.steering_rate else 1)
+        n_rows = n_f + 2 * N_WHEELS
         kind = np.full(n_rows, Limit.DRIVE, dtype=int)
         kind[:n_f] = Limit.FRICTION
         kind[n_f + N_WHEELS:] = Limit.STEERING
@@ -168,18 +174,25 @@ class LimitBuilder:
         scale = 1.0 if actuators is None else actuators.drive
         out.lower[drive] = scale * T_lower / (p.wheel.r * F_N)
         out.upper[drive] = scale * T_upper / (p.wheel.r * F_N)
-        if p.steering_rate:
-            steer = self._steer
-            out.A[steer, xs], out.A[steer, ys] = -s, c                          # e_y(delta)
-            if x_prev is None:
-                out.lower[steer], out.upper[steer] = -np.inf, np.inf
-            else:
-                centre = -s * x_prev[0::2] + c * x_prev[1::2]
-                reach = self._lateral_reach(delta, v_c, x_prev)
-                if actuators is not None:
-                    reach = np.where(actuators.steering, reach, 0.0)
-                out.lower[steer], out.upper[steer] = centre - reach, centre + reach
+        steer = self._steer
+        out.A[steer, xs], out.A[steer, ys] = -s, c                              # e_y(delta)
+        if p.steering_rate and x_prev is not None:
+            centre = -s * x_prev[0::2] + c * x_prev[1::2]
+            reach = self._lateral_reach(delta, v_c, x_prev)
+            out.lower[steer], out.upper[steer] = centre - reach, centre + reach
+        else:
+            out.lower[steer], out.upper[steer] = -np.inf, np.inf
+        if actuators is not None:
+            self._hold_failed(actuators, F_N)
         return out
+
+    def _hold_failed(self, actuators: ActuatorLimits, F_N: np.ndarray) -> None:
+        """A failed drive's or steering's wheel keeps the force component it has now."""
+        out, held = self._limits, actuators.force / F_N[:, None]
+        lost = actuators.drive == 0.0
+        out.lower[self._drive[lost]] = out.upper[self._drive[lost]] = held[lost, 0]
+        stuck = ~actuators.steering
+        out.lower[self._steer[stuck]] = out.upper[self._steer[stuck]] = held[stuck, 1]
 
     def _lateral_reach(self, delta: np.ndarray, v_c: np.ndarray, x_prev: np.ndarray) -> np.ndarray:
         """Per tick, how far e_y . x_i can move at the steering rate limit (module docstring),
