@@ -44,9 +44,9 @@ STEER_RATE_MAX = 0.24       # rad/s (Table 5.3)
 OMEGA_FILTER = 10.0
 """rad/s, residual filter: 0.3 s group delay, well below the wheel level's 50 rad/s."""
 DRIVE_THRESHOLD = 5.0
-"""N m. Chosen from the healthy residuals: see docs/constrained-allocation.md."""
+"""N m, about seven times the largest healthy residual measured (docs/constrained-allocation.md)."""
 STEER_THRESHOLD = 5.0
-"""N m. Chosen from the healthy residuals: see docs/constrained-allocation.md."""
+"""N m, about seven times the largest healthy residual measured (docs/constrained-allocation.md)."""
 PERSISTENCE = 0.5
 """s, how long a residual must stay above its threshold."""
 DRIVE_FACTOR_FLOOR = 0.2
