@@ -55,6 +55,7 @@ MODEL_FILES = {
     "SubsetRotation": ("SubsetRotation.mo",),
     "SubsetFunctions": ("SubsetFunctions.mo", LIB),
     "SubsetModes": ("SubsetModes.mo",),
+    "SubsetTimeSwitch": ("SubsetTimeSwitch.mo",),
     "SubsetEvents": ("SubsetEvents.mo",),
     "SubsetBouncingBall": ("SubsetBouncingBall.mo",),
     "SubsetFunctionIfWorkaround": ("SubsetFunctionIfWorkaround.mo", LIB),
@@ -506,6 +507,61 @@ def test_integer_mode_switch_and_noevent_if(fmu, mode):
     record(f"modes mode={mode}", error)
     assert error < 1e-7
     assert y[:, 3].max() > 0.1  # the spring engaged
+
+
+# --- 8b. time switches: RoverPlant's actuator faults
+
+def test_time_switched_integer_code_arrays(fmu):
+    """SubsetTimeSwitch: four rotors under a 1 N m command whose axis torque a per-rotor
+    Integer code switches at t_on = 0.3 s (noEvent if-elseif chains on ``time``): 1 none, 2 a
+    spring-damper lock on a state integrated from t_on, 3 half the command, 4 a lock whose set
+    point moves to 0.2 rad at a saturated rate. Before t_on every rotor is at the exact
+    phi = t^2/2, omega = t and the set point follows phi. The switch takes effect at the
+    first RK4 stage at or after t_on (the k4 stage of the sub-step that ends at t_on): the state
+    at t_on differs from the exact one by at most a sub-step's change of the right-hand side,
+    h*|delta rhs| (|delta rhs| <= 1 rad/s2 for omega, <= omega(t_on) = 0.3 for lock and set
+    point). From the FMU's state at t_on, DOP853 on the switched equations (restarted at the
+    set point's saturation kink) must agree to 1e-7: the lock is the stiffest mode
+    (sqrt(400) = 20 rad/s), RK4's error stays far below that."""
+    names = [f"{v}[{i}]" for i in range(1, 5) for v in ("phi", "omega", "lock", "set_point")]
+    names += [f"torque_axis[{i}]" for i in range(1, 5)]
+    t, y = simulate(fmu("SubsetTimeSwitch"), names, 1.5)
+    state = y[:, :16].reshape(len(t), 4, 4)          # rotor, (phi, omega, lock, set_point)
+    torque = y[:, 16:]
+    before, at = t < 0.3 - 1e-12, int(round(0.3 / STEP))
+    exact = np.stack([t ** 2 / 2, t, 0 * t, t ** 2 / 2], axis=-1)
+    assert max_error(state[before], np.repeat(exact[before, None, :], 4, axis=1)) < 1e-12
+    assert np.array_equal(torque[before], np.ones_like(torque[before]))
+    switch_error = max_error(state[at, :, 1:], np.repeat(exact[at, None, 1:], 4, axis=1))
+    assert switch_error <= SUBSTEP * 1.0 + 1e-12, switch_error
+    K, D, T, f, target, rate, tau = 400.0, 40.0, 1.0, 0.5, 0.2, 0.5, 0.02
+
+    def rhs(code):
+        def f_(_, s):
+            phi, omega, lock, sp = s
+            if code == 1:
+                return [omega, 0.0, 0.0, omega]
+            if code == 2:
+                return [omega, T - K * lock - D * omega, omega, omega]
+            if code == 3:
+                return [omega, f * T, 0.0, omega]
+            sr = float(np.clip((target - sp) / tau, -rate, rate))
+            return [omega, T - K * (phi - sp) - D * (omega - sr), 0.0, sr]
+        return f_
+
+    after = t[at:]
+    for rotor, code in enumerate((1, 2, 3, 4)):
+        kinks = [lambda _, s: target - s[3] - rate * tau] if code == 4 else []
+        ref = reference(rhs(code), state[at, rotor], after, kinks)
+        error = max_error(state[at:, rotor], ref)
+        record(f"time switch code {code}", error)
+        assert error < 1e-7, (code, error)
+    assert np.all(torque[at + 1:, 0] == 0.0)                       # none: exactly 0
+    assert np.all(torque[at + 1:, 2] == 0.5)                       # scaled: exactly half
+    lock_torque = T - K * state[at:, 1, 2] - D * state[at:, 1, 1]
+    assert max_error(torque[at:, 1], lock_torque) < 1e-12
+    # code 4: the set point reaches 0.2 rad and the rotor settles on it
+    assert abs(state[-1, 3, 3] - target) < 1e-9 and abs(state[-1, 3, 0] - (target + T / K)) < 1e-4
 
 
 # --- 9. events
