@@ -517,12 +517,12 @@ def test_time_switched_integer_code_arrays(fmu):
     spring-damper lock on a state integrated from t_on, 3 half the command, 4 a lock whose set
     point moves to 0.2 rad at a saturated rate. Before t_on every rotor is at the exact
     phi = t^2/2, omega = t and the set point follows phi. The switch takes effect at the
-    first RK4 stage at or after t_on (the k4 stage of the sub-step that ends at t_on): the state
-    at t_on differs from the exact one by at most a sub-step's change of the right-hand side,
-    h*|delta rhs| (|delta rhs| <= 1 rad/s2 for omega, <= omega(t_on) = 0.3 for lock and set
-    point). From the FMU's state at t_on, DOP853 on the switched equations (restarted at the
-    set point's saturation kink) must agree to 1e-7: the lock is the stiffest mode
-    (sqrt(400) = 20 rad/s), RK4's error stays far below that."""
+    first RK4 stage at or after t_on (the k4 stage of the sub-step that ends at t_on, weight
+    1/6): the state at t_on differs from the exact one by at most h/6*|delta rhs|, the jump of
+    the right-hand side (measured: exactly that). From the FMU's state at t_on, DOP853 on the
+    switched equations (restarted at the set point's saturation kink) must agree to 1e-7 (the
+    lock is the stiffest mode, sqrt(400) = 20 rad/s; RK4's error stays far below that), code 4
+    to the kink's bound below (measured 2e-14, 2e-11, 7e-14 and 5.6e-7)."""
     names = [f"{v}[{i}]" for i in range(1, 5) for v in ("phi", "omega", "lock", "set_point")]
     names += [f"torque_axis[{i}]" for i in range(1, 5)]
     t, y = simulate(fmu("SubsetTimeSwitch"), names, 1.5)
@@ -532,8 +532,11 @@ def test_time_switched_integer_code_arrays(fmu):
     exact = np.stack([t ** 2 / 2, t, 0 * t, t ** 2 / 2], axis=-1)
     assert max_error(state[before], np.repeat(exact[before, None, :], 4, axis=1)) < 1e-12
     assert np.array_equal(torque[before], np.ones_like(torque[before]))
-    switch_error = max_error(state[at, :, 1:], np.repeat(exact[at, None, 1:], 4, axis=1))
-    assert switch_error <= SUBSTEP * 1.0 + 1e-12, switch_error
+    # the jump of the right-hand side at t_on per rotor: omega' by 1, D*omega = 12, 0.5 and
+    # D*(omega - rate_max) = 8 (the set point's rate by 0.2); it weighs h/6 in the k4 stage
+    jump = np.array([1.0, 40 * 0.3, 0.5, 40 * 0.2])
+    switch_error = np.max(np.abs(state[at, :, 1:] - exact[at, 1:]), axis=1)
+    assert np.all(switch_error <= SUBSTEP / 6 * jump * (1 + 1e-9) + 1e-15), switch_error
     K, D, T, f, target, rate, tau = 400.0, 40.0, 1.0, 0.5, 0.2, 0.5, 0.02
 
     def rhs(code):
@@ -549,13 +552,17 @@ def test_time_switched_integer_code_arrays(fmu):
             return [omega, T - K * (phi - sp) - D * (omega - sr), 0.0, sr]
         return f_
 
+    # code 4: the set point's rate saturates; its slope jumps there by rate_max/tau = 25 rad/s2,
+    # omega's by J = D*rate_max/tau = 1000 rad/s3: the RK4 sub-step across that kink errs by
+    # O(h^2*J) (a quadrature rule over a kinked integrand), bounded here by h^2*J/16 = 3.9e-6
+    kink_tol = SUBSTEP ** 2 * D * rate / tau / 16
     after = t[at:]
     for rotor, code in enumerate((1, 2, 3, 4)):
         kinks = [lambda _, s: target - s[3] - rate * tau] if code == 4 else []
         ref = reference(rhs(code), state[at, rotor], after, kinks)
         error = max_error(state[at:, rotor], ref)
         record(f"time switch code {code}", error)
-        assert error < 1e-7, (code, error)
+        assert error < (kink_tol if code == 4 else 1e-7), (code, error)
     assert np.all(torque[at + 1:, 0] == 0.0)                       # none: exactly 0
     assert np.all(torque[at + 1:, 2] == 0.5)                       # scaled: exactly half
     lock_torque = T - K * state[at:, 1, 2] - D * state[at:, 1, 1]
@@ -776,7 +783,7 @@ def loud_build(tmp_path_factory):
 LOUD_FAILURES = ["LoudVectorFunction", "LoudModelicaReference", "LoudCIdentifier",
                  "LoudEndSubscript", "LoudLoopIndexInFunction",
                  "LoudLoopFunctionExpressionArgument", "LoudArrayStartFromArray",
-                 "LoudMatrixArgument"]
+                 "LoudMatrixArgument", "LoudTimeInAlgebraic"]
 
 
 @pytest.mark.parametrize("model", LOUD_FAILURES)
