@@ -513,7 +513,8 @@ def test_integer_mode_switch_and_noevent_if(fmu, mode):
 
 def test_time_switched_integer_code_arrays(fmu):
     """SubsetTimeSwitch: four rotors under a 1 N m command whose axis torque a per-rotor
-    Integer code switches at t_on = 0.3 s (noEvent if-elseif chains on ``time``): 1 none, 2 a
+    Integer code switches at t_on = 0.3 s (noEvent if-elseif chains on the clock state
+    der(fault_clock) = 1: ``time`` in an algebraic equation does not compile): 1 none, 2 a
     spring-damper lock on a state integrated from t_on, 3 half the command, 4 a lock whose set
     point moves to 0.2 rad at a saturated rate. Before t_on every rotor is at the exact
     phi = t^2/2, omega = t and the set point follows phi. The switch takes effect at the

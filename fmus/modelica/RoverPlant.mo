@@ -62,6 +62,25 @@ model RoverPlant
      cosim/rover_start.py (the defaults are the flat-ground equilibrium at the
      origin for contact model 0 on every wheel).
 
+     Actuator faults (issue 14; beyond the dissertation, which has none): per wheel
+     and axis a fault from its start time on acts between the actuator and the
+     axis. The outputs T_drive, T_steer stay the actuator's (limited) torque, what
+     the motor electronics report; T_drive_axis, T_steer_axis are the torque that
+     reaches the axis, which (3.27), (3.28) integrate. Codes (drive_fault[i],
+     steer_fault[i]): 0 none; 1 no torque (broken shaft or winding: 0 reaches the
+     axis); 2 blocked drive / stuck steering (seized gearbox: the axis locks where
+     it is at the start time); 3 scaled (factor times the actuator's torque); 4
+     (steering only) stuck at steer_fault_angle. A lock is a stiff spring-damper
+     K_lock, D_lock to the wheel unit in parallel with the actuator, whose torque
+     still acts: T_axis = T_actuator - K_lock*(angle - set point) - D_lock*(rate -
+     set point rate). Its set point is a continuous state: the drive's is the
+     rotation since the start time (drive_lock), the steering's (steer_lock_set)
+     follows delta until the start time, then holds (code 2) or moves to
+     steer_fault_angle at rate_steer_max and holds there (code 4). The switch is
+     a noEvent comparison of the clock state fault_clock (der = 1; rumoca 0.9.13
+     does not compile `time` in an algebraic equation): a fault takes effect at
+     the first RK4 stage at or after its start time. SingleWheelRig has no faults.
+
      Contact models per wheel (parameter contact_model[i]), the laws of the
      component array wheel[6] (WheelContact.mo, shared with SingleWheelRig):
      0  synthesis model (3.67)-(3.69), (3.84)-(3.86) (default; its numbers are
@@ -186,6 +205,23 @@ model RoverPlant
   parameter Real K_i_drive(unit="N.m/rad") = 200 "Drive servo integral gain (integration stops while the output is limited)";
   parameter Real K_p_steer(unit="N.m/rad") = 150 "Steering servo proportional gain (a 0.3 rad step settles to 2 % within 2.5 s; 1.66 s measured, the 0.24 rad/s rate limit alone takes 1.25 s)";
   parameter Real K_d_steer(unit="N.m.s/rad") = 40 "Steering servo derivative gain (on the measured steering rate)";
+
+  // ---------------- Actuator faults per wheel (issue 14; beyond the dissertation): between each actuator and its axis
+  parameter Integer drive_fault[6](each min = 0, each max = 3) = {0, 0, 0, 0, 0, 0}
+    "Drive fault of wheel i from drive_fault_time[i] on: 0 none; 1 no torque (broken shaft or winding: no torque reaches the axis); 2 blocked (seized gearbox: the axis locks at its angle at the start time, lock K_lock, D_lock); 3 scaled (drive_fault_factor[i] times the actuator's torque reaches the axis)";
+  parameter Real drive_fault_time[6](each unit="s", each min = 0) = {0, 0, 0, 0, 0, 0} "Start time of the drive fault of wheel i";
+  parameter Real drive_fault_factor[6](each unit="1", each min = 0) = {1, 1, 1, 1, 1, 1} "Drive fault 3: ratio of the torque reaching the axis to the actuator's";
+  parameter Integer steer_fault[6](each min = 0, each max = 4) = {0, 0, 0, 0, 0, 0}
+    "Steering fault of wheel i from steer_fault_time[i] on: 0 none; 1 no torque; 2 stuck at its angle at the start time; 3 scaled (steer_fault_factor[i]); 4 stuck at steer_fault_angle[i] (the lock's set point moves there from the angle at the start time at rate_steer_max, then holds)";
+  parameter Real steer_fault_time[6](each unit="s", each min = 0) = {0, 0, 0, 0, 0, 0} "Start time of the steering fault of wheel i";
+  parameter Real steer_fault_factor[6](each unit="1", each min = 0) = {1, 1, 1, 1, 1, 1} "Steering fault 3: ratio of the torque reaching the axis to the actuator's";
+  parameter Real steer_fault_angle[6](each unit="rad") = {0, 0, 0, 0, 0, 0} "Steering fault 4: the angle the steering is stuck at";
+  parameter Real K_lock(unit="N.m/rad", min = 0) = 1e5
+    "Stiffness of a blocked drive or stuck steering (faults 2, 4). With D_lock the drive lock (I_drive = 5.40 kg m2) has the eigenvalues -111 +- 79i 1/s (|lambda| = sqrt(K_lock/I_drive) = 136 1/s, damping ratio 0.82), the steering lock (I_steer = 2.28 kg m2) -423 and -104 1/s: |lambda|*dt <= 0.21 at the 0.5 ms RK4 sub-step (0.42 at 1 ms), well inside RK4's stability region (|lambda*dt| < 2.78 on the real, 2.83 on the imaginary axis). Static deflection under the largest actuator torque: 30/K_lock = 3.0e-4 rad (drive), 24/K_lock = 2.4e-4 rad (steering)";
+  parameter Real D_lock(unit="N.m.s/rad", min = 0) = 1200
+    "Damping of a blocked drive or stuck steering, on the rate relative to the lock's set point: D_lock/I*dt = 0.11 (drive), 0.26 (steering) at the 0.5 ms sub-step (see K_lock)";
+  parameter Real tau_lock(unit="s", min = 1e-6) = 0.01
+    "Steering fault 4: time constant of the set point's final approach to steer_fault_angle (rate_steer_max until within rate_steer_max*tau_lock = 2.4e-3 rad of it, then exponential; dt/tau_lock = 0.05 at 0.5 ms)";
 
   // ---------------- Contact (3.67)-(3.69), (3.84)-(3.86)
   parameter Real k_s(unit="N/m") = 1e5 "Normal contact stiffness per wheel";
@@ -321,6 +357,10 @@ model RoverPlant
   output Real omega[6](each unit="rad/s", start = {omega_start[1], omega_start[2], omega_start[3], omega_start[4], omega_start[5], omega_start[6]}, each fixed = true)
     "Wheel rates about the drive axes (positive drives forward)";
   Real xi_drive[6](each unit="rad", each start = 0, each fixed = true) "Drive servo integrators, integral of omega_cmd - omega";
+  Real fault_clock(unit="s", start = 0, fixed = true) "The model's time as a state (der = 1) for the fault switches: rumoca 0.9.13 does not compile time in an algebraic equation";
+  Real drive_lock[6](each unit="rad", each start = 0, each fixed = true) "Blocked drive (fault 2): rotation of the axis since the fault's start time, the lock's deflection";
+  Real steer_lock_set[6](each unit="rad", start = {delta_start[1], delta_start[2], delta_start[3], delta_start[4], delta_start[5], delta_start[6]}, each fixed = true)
+    "Set point of a stuck steering (faults 2, 4): delta until the fault's start time, then held (2) or moved to steer_fault_angle (4)";
 
   // ---------------- TerRA states per wheel (stay at their start values on wheels with another contact model)
   Real d_nEff[6](each unit="m", each start = 0, each fixed = true) "TerRA non-effective sinkage d_nEff (3.58)";
@@ -349,6 +389,8 @@ model RoverPlant
   // ---------------- Outputs that copy internal variables
   output Real T_drive[6](each unit="N.m") "Actual (limited) drive torques";
   output Real T_steer[6](each unit="N.m") "Actual (limited) steering torques";
+  output Real T_drive_axis[6](each unit="N.m") "Ground truth: drive torque that reaches the axis (T_drive unless a drive fault acts; for a lock T_drive plus the lock's torque)";
+  output Real T_steer_axis[6](each unit="N.m") "Ground truth: steering torque that reaches the axis (T_steer unless a steering fault acts; for a lock T_steer plus the lock's torque)";
   output Real F_c_x[6](each unit="N") "Ground truth: contact force along the contact frame's x (heading in the tangent plane) (3.85), (3.66), (3.35)";
   output Real F_c_y[6](each unit="N") "Ground truth: contact force along the contact frame's y (3.86)";
   output Real F_c_N[6](each unit="N") "Ground truth: normal force along the terrain normal (3.69), (3.49), (3.35)";
@@ -471,6 +513,9 @@ model RoverPlant
   Real drive_torque[6](each unit="N.m") "Actual drive torque (Table 5.3 limit)";
   Real steer_wanted[6](each unit="N.m") "Steering torque before the limit: command or PD servo output";
   Real steer_torque[6](each unit="N.m") "Actual steering torque (Table 5.3 limit)";
+  Real drive_axis_torque[6](each unit="N.m") "Drive torque that reaches the axis: drive_torque, or from its start time a drive fault's torque";
+  Real steer_lock_rate[6](each unit="rad/s") "Rate of the stuck steering's set point: delta_dot before the fault, then 0 (fault 2) or toward steer_fault_angle (fault 4)";
+  Real steer_axis_torque[6](each unit="N.m") "Steering torque that reaches the axis: steer_torque, or from its start time a steering fault's torque";
   Real scrub_torque[6](each unit="N.m") "Steering resistance torque -T_res_max*tanh(k_delta*delta_dot); on SCM the soil's torque about the steering axis";
 
 equation
@@ -681,24 +726,45 @@ equation
   der(w_r) = 1.0*acc_w; // (3.20) generalised to the multibody rover
   der(q_b) = qd_b;
   der(qd_b) = 1.0*acc_q;
+  der(fault_clock) = 1; // the clock of the actuator faults
 
   // ---------------- Drive and steering axes (3.27), (3.28) with actuators (Table 5.3) and servos
   for i in 1:6 loop
     drive_wanted[i] = noEvent(if drive_mode == 1 then K_p_drive*(omega_cmd[i] - omega[i]) + K_i_drive*xi_drive[i] else T_drive_cmd[i]);
     drive_torque[i] = RoverActuators.limitedTorque(drive_wanted[i], omega[i], T_drive_max, omega_drive_max);
     der(xi_drive[i]) = noEvent(if drive_mode == 1 and (drive_wanted[i] - drive_torque[i])*(omega_cmd[i] - omega[i]) <= 0 then omega_cmd[i] - omega[i] else 0);
-    I_drive*der(omega[i]) = drive_torque[i] - wheel_torque[i]; // (3.27)
+    // actuator faults (beyond the dissertation): the torque that reaches the drive axis
+    der(drive_lock[i]) = noEvent(if drive_fault[i] == 2 and fault_clock >= drive_fault_time[i] then omega[i] else 0);
+    drive_axis_torque[i] = noEvent(if drive_fault[i] == 0 or fault_clock < drive_fault_time[i] then drive_torque[i]
+      elseif drive_fault[i] == 1 then 0
+      elseif drive_fault[i] == 2 then drive_torque[i] - K_lock*drive_lock[i] - D_lock*omega[i]
+      else drive_fault_factor[i]*drive_torque[i]);
+    I_drive*der(omega[i]) = drive_axis_torque[i] - wheel_torque[i]; // (3.27)
     steer_wanted[i] = noEvent(if steer_mode == 1 then K_p_steer*(delta_cmd[i] - delta[i]) - K_d_steer*delta_dot[i] else T_steer_cmd[i]);
     steer_torque[i] = RoverActuators.limitedTorque(steer_wanted[i], delta_dot[i], T_steer_max, rate_steer_max);
     scrub_torque[i] = noEvent(if contact_model[i] == 3 then scm_torque_r[i, :]*steer_axis_r[i, :]
       else -T_res_max*tanh(k_delta*delta_dot[i]));
     der(delta[i]) = delta_dot[i];
-    I_steer*der(delta_dot[i]) = steer_torque[i] + scrub_torque[i]; // (3.28) with the steering resistance
+    // actuator faults (beyond the dissertation): the torque that reaches the steering axis
+    steer_lock_rate[i] = noEvent(if steer_fault[i] == 2 and fault_clock >= steer_fault_time[i] then 0
+      elseif steer_fault[i] == 4 and fault_clock >= steer_fault_time[i] then
+        (if steer_fault_angle[i] - steer_lock_set[i] > rate_steer_max*tau_lock then rate_steer_max
+         elseif steer_fault_angle[i] - steer_lock_set[i] < -rate_steer_max*tau_lock then -rate_steer_max
+         else (steer_fault_angle[i] - steer_lock_set[i])/tau_lock)
+      else delta_dot[i]);
+    der(steer_lock_set[i]) = 1.0*steer_lock_rate[i];
+    steer_axis_torque[i] = noEvent(if steer_fault[i] == 0 or fault_clock < steer_fault_time[i] then steer_torque[i]
+      elseif steer_fault[i] == 1 then 0
+      elseif steer_fault[i] == 3 then steer_fault_factor[i]*steer_torque[i]
+      else steer_torque[i] - K_lock*(delta[i] - steer_lock_set[i]) - D_lock*(delta_dot[i] - steer_lock_rate[i]));
+    I_steer*der(delta_dot[i]) = steer_axis_torque[i] + scrub_torque[i]; // (3.28) with the steering resistance
   end for;
 
   // ---------------- Outputs
   T_drive = 1.0*drive_torque;
   T_steer = 1.0*steer_torque;
+  T_drive_axis = 1.0*drive_axis_torque;
+  T_steer_axis = 1.0*steer_axis_torque;
   F_c_y = 1.0*force_y;
   for i in 1:6 loop
     F_c_x[i] = 1.0*contact_force_x[i];
