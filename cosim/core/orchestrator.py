@@ -155,15 +155,18 @@ def plant_resources(scenario: Scenario) -> dict[str, bytes]:
 def start_parameters(scenario: Scenario, fmu_path: Path,
                      resources: Mapping[str, bytes] | None = None) -> dict[str, float]:
     """The scenario's plant parameters (its seed in the plant profile's seed parameter, the
-    profile's height-map parameters if it has a height map), those the controller needs set
-    over them, and the start values of the start pose when there is one (the plant
-    profile's start state, which sees the plant's ``resources``)."""
+    profile's height-map parameters if it has a height map, its ``[[faults]]`` as the
+    profile's fault parameters), those the controller needs set over them, and the start
+    values of the start pose when there is one (the plant profile's start state, which sees
+    the plant's ``resources`` and the faults)."""
     profile = plant_profile(scenario.plant.model)
     parameters = dict(scenario.plant.parameters)
     if scenario.plant.heightmap is not None:
         parameters.update(profile.heightmap_parameters)
     if profile.seed_parameter is not None:
         parameters.setdefault(profile.seed_parameter, float(scenario.seed))
+    if scenario.faults:                  # the scenario refuses faults a plant does not take
+        parameters.update(profile.fault_parameters(scenario.faults))
     parameters.update(registry.controller_class(scenario.controller.name).plant_parameters)
     start = scenario.plant.start
     if start is None:

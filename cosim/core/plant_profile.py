@@ -16,7 +16,11 @@ plant model adds is a ``PlantProfile``, looked up by the scenario's
   below) as a keyword;
 * ``heightmap_parameters``: the FMU parameters that make the plant take its
   terrain from the height map the orchestrator puts into its resources
-  (``cosim.core.heightmap.RESOURCE``); None: the plant takes no height map.
+  (``cosim.core.heightmap.RESOURCE``); None: the plant takes no height map;
+* ``fault_parameters``: the scenario's ``[[faults]]`` (a list of tables, as given) as
+  the FMU's parameters, checked; it raises ``PlantFaultError``, which the scenario
+  reports as ``file: faults[N].FIELD: VALUE: message`` (N = 1 for the first table).
+  None: the plant takes no faults, and a scenario with ``[[faults]]`` is refused.
 
 Profiles register through the entry-point group ``rover_cosim.plant_profiles``
 (``ModelName = "module:PROFILE"``, the project's own in ``pyproject.toml``),
@@ -29,7 +33,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from importlib import metadata
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 ENTRY_POINT_GROUP = "rover_cosim.plant_profiles"
 
@@ -46,6 +50,19 @@ class PlantParameterValueError(ValueError):
         self.name, self.value, self.message = name, value, message
 
 
+MISSING = object()
+"""The value of a ``PlantFaultError`` whose field is missing."""
+
+
+class PlantFaultError(ValueError):
+    """A ``[[faults]]`` entry the plant refuses: its index (1 for the first table), the field
+    (None: the entry as a whole), the value as given (``MISSING`` if absent), why."""
+
+    def __init__(self, index: int, field: str | None, value: Any, message: str):
+        super().__init__(message)
+        self.index, self.field, self.value, self.message = index, field, value, message
+
+
 class PlantStartError(RuntimeError):
     """The plant's start-state solver found no start state (the message says why)."""
 
@@ -56,6 +73,7 @@ class PlantProfile:
     expand_parameters: Callable[[Mapping[str, Any]], dict[str, Any]] = dict
     start_state: StartState | None = None
     heightmap_parameters: Mapping[str, float] | None = None
+    fault_parameters: Callable[[Sequence[Any]], dict[str, float]] | None = None
 
 
 @functools.cache
@@ -72,6 +90,12 @@ def models_with_heightmap() -> tuple[str, ...]:
     """The plant models whose profile takes a height map, sorted."""
     return tuple(sorted(model for model, profile in _profiles().items()
                         if profile.heightmap_parameters is not None))
+
+
+def models_with_faults() -> tuple[str, ...]:
+    """The plant models whose profile takes actuator faults (``[[faults]]``), sorted."""
+    return tuple(sorted(model for model, profile in _profiles().items()
+                        if profile.fault_parameters is not None))
 
 
 def models_with_start_state() -> tuple[str, ...]:

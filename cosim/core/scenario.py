@@ -22,8 +22,8 @@ from controller import registry
 from controller.parameters import ControllerParameterError, validate_parameters
 
 from .heightmap import Heightmap, HeightmapError, load_heightmap, read_heights
-from .plant_profile import (PlantParameterValueError, models_with_heightmap, models_with_start_state,
-                            plant_profile)
+from .plant_profile import (MISSING, PlantFaultError, PlantParameterValueError, models_with_faults,
+                            models_with_heightmap, models_with_start_state, plant_profile)
 
 
 class ScenarioError(ValueError):
@@ -180,10 +180,36 @@ class Scenario(_Strict):
     step_size: float = Field(1e-3, gt=0, description="s, communication step (1 kHz default)")
     seed: int = Field(0, ge=0)
     plant: PlantConfig
+    faults: list[Any] = Field(
+        default_factory=list,
+        description="actuator faults ([[faults]], one table each), as the plant's profile checks "
+                    "them and sets them as FMU parameters (cosim.core.plant_profile.fault_parameters)")
     controller: ControllerConfig
     trajectory: TrajectoryConfig = TrajectoryConfig()
     bus: BusConfig = BusConfig()
     output: OutputConfig = OutputConfig()
+
+    @field_validator("faults")
+    @classmethod
+    def _faults_for_the_plant(cls, faults: list[Any], info: ValidationInfo) -> list[Any]:
+        """The faults as given, once the plant's profile accepts them."""
+        plant = info.data.get("plant")
+        if not faults or plant is None:        # an invalid plant is reported on its own
+            return faults
+        check = plant_profile(plant.model).fault_parameters
+        if check is None:
+            raise PydanticCustomError("plant_fault", "{message}", {
+                "index": 1, "field": None, "value": plant.model, "message":
+                f"plant.model {plant.model!r} takes no actuator faults ([[faults]] apply to "
+                f"{', '.join(models_with_faults()) or 'no model'})", "shown": False})
+        try:
+            check(faults)
+        except PlantFaultError as err:
+            raise PydanticCustomError("plant_fault", "{message}", {
+                "index": err.index, "field": err.field,
+                "value": None if err.value is MISSING else err.value,
+                "message": err.message, "shown": err.value is not MISSING}) from None
+        return faults
 
     @model_validator(mode="after")
     def _on_the_tick_grid(self) -> "Scenario":
@@ -237,6 +263,11 @@ def _error_line(path: Path, error: dict) -> str:
     message = error["msg"].removeprefix("Value error, ")
     if error["type"] == "plant_parameter":      # one parameter of plant.parameters
         return f"{path}: {field}.{error['ctx']['name']}: {error['ctx']['value']!r}: {message}"
+    if error["type"] == "plant_fault":          # one [[faults]] entry, faults[1] the first
+        ctx = error["ctx"]
+        field = f"faults[{ctx['index']}]" + (f".{ctx['field']}" if ctx["field"] else "")
+        shown = f" {ctx['value']!r}:" if ctx["shown"] else ""
+        return f"{path}: {field}:{shown} {ctx['message']}"
     if error["type"] == "controller_parameters":   # controller.params, one line per parameter
         return "\n".join(f"{path}: {field}.{p.describe()}" for p in error["ctx"]["problems"])
     if error["type"] == "missing":

@@ -6,11 +6,14 @@ from __future__ import annotations
 from ..core.plant_profile import PlantProfile
 from .contact_models import rover_plant_parameters, single_wheel_rig_parameters
 from .equilibrium_start import equilibrium_parameters
+from .faults import fault_parameters
 
 ROVER_PLANT = PlantProfile(seed_parameter="uneven_seed", expand_parameters=rover_plant_parameters,
-                           start_state=equilibrium_parameters, heightmap_parameters={"terrain": 3.0})
+                           start_state=equilibrium_parameters, heightmap_parameters={"terrain": 3.0},
+                           fault_parameters=fault_parameters)
 """RoverPlant: the seed sets the uneven terrain, ``contact_model`` per wheel, the
-equilibrium start (``cosim.rover.equilibrium_start``), ``terrain = 3`` takes the height map."""
+equilibrium start (``cosim.rover.equilibrium_start``), ``terrain = 3`` takes the height map,
+``[[faults]]`` are its actuator faults (``cosim.rover.faults``)."""
 
 SINGLE_WHEEL_RIG = PlantProfile(expand_parameters=single_wheel_rig_parameters)
-"""SingleWheelRig: its one ``contact_model`` checked."""
+"""SingleWheelRig: its one ``contact_model`` checked; no actuator faults."""
