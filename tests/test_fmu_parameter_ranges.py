@@ -30,9 +30,15 @@ SCM = {"scm_cell": (0.001, 0.1, False), "scm_K": (0, INF, False), "scm_R": (0, I
        "scm_grouser_thickness": (0, 0.1, False), "scm_bulldozing": (0, 1, True),
        "scm_coupling": (0, 1, True)}
 RIG = {"contact_model": (0, 3, True), "drive_mode": (0, 1, True), **SCM}
+FAULTS = {**{f"drive_fault[{i}]": (0, 3, True) for i in range(1, 7)},
+          **{f"steer_fault[{i}]": (0, 4, True) for i in range(1, 7)},
+          **{f"{name}[{i}]": (0, INF, False) for i in range(1, 7)
+             for name in ("drive_fault_time", "drive_fault_factor", "steer_fault_time",
+                          "steer_fault_factor")},
+          "K_lock": (0, INF, False), "D_lock": (0, INF, False), "tau_lock": (1e-6, INF, False)}
 ROVER = {**{f"contact_model[{i}]": (0, 3, True) for i in range(1, 7)},
          "drive_mode": (0, 1, True), "steer_mode": (0, 1, True), "terrain": (0, 3, True),
-         "uneven_seed": (-INF, INF, True), **SCM}
+         "uneven_seed": (-INF, INF, True), **SCM, **FAULTS}
 
 
 class Master:
