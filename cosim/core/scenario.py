@@ -1,11 +1,12 @@
 """Scenario files (TOML), validated before anything is loaded.
 
-A scenario names the plant model and its parameters, the controller and its
+A scenario names the plant model and its parameters, its actuator faults
+(``[[faults]]``, checked by the plant's profile), the controller and its
 parameters, the reference trajectory, the duration, the seed and the output
 options. ``load_scenario`` reads a file, applies ``--set key=value``
 overrides (dotted paths, values in TOML syntax) and validates the result;
 every problem becomes one line ``file: field: value: what is wrong`` in a
-``ScenarioError``.
+``ScenarioError`` (a fault's field is ``faults[N].FIELD``, N = 1 for the first table).
 """
 
 from __future__ import annotations
