@@ -75,7 +75,8 @@ class StageQP:
     """The QP of one stage (module docstring), min 0.5 z' H z + f' z s.t. lower <= A z <= upper
     (``sense`` EQUALITY rows equal), over z = [x (12), t (min-max only), shortfalls]. Rows: the
     limits, then (min-max) n_k . x_i - t <= 0, then the axes of u~*. H and the constant rows
-    are built once; ``fill`` writes the rest in place."""
+    (the friction polygons: ``wheel_force_limits`` puts them first) are built once; ``fill``
+    writes the rows that move in place."""
 
     def __init__(self, stage: int, minmax: bool, limits: ForceLimits):
         self.stage, self.minmax = stage, minmax
@@ -92,28 +93,31 @@ class StageQP:
         self.m = m = len(limits.kind)
         friction = np.flatnonzero(limits.kind == Limit.FRICTION)
         n_minmax = len(friction) if minmax else 0
-        self.u_rows = np.arange(m + n_minmax, m + n_minmax + len(rows_u))
-        self.rows_u = np.array(rows_u)
+        self.u_rows = slice(m + n_minmax, m + n_minmax + len(rows_u))
+        self.rows_u = slice(0, len(rows_u))            # F_x, F_y (, T_z)
         self.A = np.zeros((m + n_minmax + len(rows_u), n))
         self.lower = np.full(len(self.A), -INFINITY)
         self.upper = np.zeros(len(self.A))
+        self.A[:m, :N_X] = limits.A                    # the friction rows stay as they are
+        self.upper[:m] = np.minimum(limits.upper, INFINITY)
+        self.moving = slice(int(friction[-1]) + 1 if len(friction) else 0, m)
         if minmax:                                                           # n_k . x_i - t <= 0
             self.A[m:m + n_minmax, :N_X] = limits.A[friction]
             self.A[m:m + n_minmax, N_X] = -1.0
         for k, axis in enumerate(slack):                                     # G_a D x - e = u~*
-            self.A[self.u_rows[rows_u.index(axis)], N_X + self.n_t + k] = -1.0
+            self.A[self.u_rows.start + rows_u.index(axis), N_X + self.n_t + k] = -1.0
         self.sense = np.full(len(self.A), INEQUALITY, dtype=np.int32)
         self.sense[self.u_rows] = EQUALITY
 
     def fill(self, x_u: np.ndarray, GD: np.ndarray, target: np.ndarray, limits: ForceLimits) -> None:
         """This tick's data: x_u (12,), G_a D (3, 12), the targets of u~*'s rows (3,), limits."""
-        m = self.m
-        self.f[:N_X] = -2.0 * self.eps * x_u
-        self.A[:m, :N_X] = limits.A
-        np.maximum(limits.lower, -INFINITY, out=self.lower[:m])
-        np.minimum(limits.upper, INFINITY, out=self.upper[:m])
-        self.A[self.u_rows, :N_X] = GD[self.rows_u]
-        self.lower[self.u_rows] = self.upper[self.u_rows] = target[self.rows_u]
+        moving, u_rows = self.moving, self.u_rows
+        np.multiply(x_u, -2.0 * self.eps, out=self.f[:N_X])
+        self.A[moving, :N_X] = limits.A[moving]
+        np.maximum(limits.lower[moving], -INFINITY, out=self.lower[moving])
+        np.minimum(limits.upper[moving], INFINITY, out=self.upper[moving])
+        self.A[u_rows, :N_X] = GD[self.rows_u]
+        self.lower[u_rows] = self.upper[u_rows] = target[self.rows_u]
 
 
 class ConstrainedAllocation:

@@ -55,7 +55,7 @@ import numpy as np
 
 from .bb2_geometry import N_WHEELS
 from .traction_optimizer import MIN_NORMAL_FORCE
-from .wheel_ground_model import DEFAULT_PARAMETERS, WheelGroundParameters, contact_frame_velocity
+from .wheel_ground_model import DEFAULT_PARAMETERS, WheelGroundParameters
 
 DRIVE_TORQUE_MAX = 30.0     # N m, drive stall torque (Table 5.3)
 DRIVE_RATE_MAX = 1.0        # rad/s, drive no-load rate (Table 5.3)
@@ -108,6 +108,18 @@ class ForceLimits:
     wheel: np.ndarray
 
 
+def _torque_range(rate: float, torque_max: float, rate_max: float) -> tuple[float, float]:
+    """``drive_torque_range`` of one wheel (floats)."""
+    ratio = rate / rate_max
+    return -torque_max * min(max(1.0 + ratio, 0.0), 1.0), torque_max * min(max(1.0 - ratio, 0.0), 1.0)
+
+
+def _pair_diagonal(block: np.ndarray) -> np.ndarray:
+    """The (6, 2) view of block[i, 2 i : 2 i + 2] of a C-contiguous (6, 12) block."""
+    row, item = block.strides
+    return np.lib.stride_tricks.as_strided(block, shape=(N_WHEELS, 2), strides=(row + 2 * item, item))
+
+
 def drive_torque_range(omega: np.ndarray, torque_max: float = DRIVE_TORQUE_MAX,
                        rate_max: float = DRIVE_RATE_MAX) -> tuple[np.ndarray, np.ndarray]:
     """(T_lower, T_upper) (n,) N m at wheel rates omega (n,): T_max min(1, max(0, 1 -+ omega /
@@ -149,7 +161,10 @@ class LimitBuilder:
         self._limits = ForceLimits(A, lower, upper, kind, wheel)
         self._drive = np.arange(n_f, n_f + N_WHEELS)
         self._steer = np.arange(n_f + N_WHEELS, n_rows)
-        self._x_columns, self._y_columns = 2 * np.arange(N_WHEELS), 2 * np.arange(N_WHEELS) + 1
+        self._e_x = _pair_diagonal(A[n_f:n_f + N_WHEELS])        # (6, 2) views of e_x, e_y
+        self._e_y = _pair_diagonal(A[n_f + N_WHEELS:])
+        self._drive_rows = slice(n_f, n_f + N_WHEELS)
+        self._steer_rows = slice(n_f + N_WHEELS, n_rows)
 
     @property
     def kind(self) -> np.ndarray:
@@ -164,26 +179,42 @@ class LimitBuilder:
     def limits(self, F_N: np.ndarray, omega: np.ndarray, delta: np.ndarray, v_c: np.ndarray,
                x_prev: np.ndarray | None, actuators: ActuatorLimits | None = None) -> ForceLimits:
         """The rows at this tick; ``x_prev`` (12,) the last allocated x (None: the steering rows
-        do not bind, e.g. at the first tick); ``actuators`` None: all healthy."""
-        p, out = self.p, self._limits
-        F_N = np.maximum(np.asarray(F_N, dtype=float), MIN_NORMAL_FORCE)
-        c, s = np.cos(delta), np.sin(delta)
-        drive, xs, ys = self._drive, self._x_columns, self._y_columns
-        out.A[drive, xs], out.A[drive, ys] = c, s                               # e_x(delta)
-        T_lower, T_upper = drive_torque_range(omega, p.drive_torque_max, p.drive_rate_max)
-        scale = 1.0 if actuators is None else actuators.drive
-        out.lower[drive] = scale * T_lower / (p.wheel.r * F_N)
-        out.upper[drive] = scale * T_upper / (p.wheel.r * F_N)
-        steer = self._steer
-        out.A[steer, xs], out.A[steer, ys] = -s, c                              # e_y(delta)
-        if p.steering_rate and x_prev is not None:
-            centre = -s * x_prev[0::2] + c * x_prev[1::2]
-            reach = self._lateral_reach(delta, v_c, x_prev)
-            out.lower[steer], out.upper[steer] = centre - reach, centre + reach
+        do not bind, e.g. at the first tick); ``actuators`` None: all healthy. Six wheels in
+        scalar arithmetic: each numpy call on six values costs about as much as the whole
+        wheel's (2 us against 0.1 us per operation)."""
+        p, w, out = self.p, self.p.wheel, self._limits
+        F_n = np.maximum(F_N, MIN_NORMAL_FORCE).tolist()
+        rates, angles, velocities = omega.tolist(), delta.tolist(), v_c.tolist()
+        scale = [1.0] * N_WHEELS if actuators is None else actuators.drive.tolist()
+        bounded = p.steering_rate and x_prev is not None
+        x = x_prev.tolist() if bounded else None
+        step, gain = p.steer_rate_max * self.dt, w.mu_y * w.k_vy
+        e_x, drive_lower, drive_upper, steer_lower, steer_upper = [], [], [], [], []
+        for i in range(N_WHEELS):
+            c, s = math.cos(angles[i]), math.sin(angles[i])
+            e_x.append((c, s))
+            T_lower, T_upper = _torque_range(rates[i], p.drive_torque_max, p.drive_rate_max)
+            force = p.wheel.r * F_n[i] / scale[i] if scale[i] > 0.0 else math.inf
+            drive_lower.append(T_lower / force)
+            drive_upper.append(T_upper / force)
+            if bounded:
+                centre = -s * x[2 * i] + c * x[2 * i + 1]
+                v = velocities[i]
+                v_x, v_y = c * v[0] + s * v[1], c * v[1] - s * v[0]             # (3.80)
+                sech = 1.0 / math.cosh(w.k_vy * v_y)
+                reach = (gain * abs(v_x) * sech * sech + math.hypot(x[2 * i], x[2 * i + 1])) * step
+                steer_lower.append(centre - reach)
+                steer_upper.append(centre + reach)
+        e_x = np.array(e_x)
+        self._e_x[:] = e_x                                                      # e_x(delta)
+        self._e_y[:, 0], self._e_y[:, 1] = -e_x[:, 1], e_x[:, 0]                # e_y(delta)
+        out.lower[self._drive_rows], out.upper[self._drive_rows] = drive_lower, drive_upper
+        if bounded:
+            out.lower[self._steer_rows], out.upper[self._steer_rows] = steer_lower, steer_upper
         else:
-            out.lower[steer], out.upper[steer] = -np.inf, np.inf
+            out.lower[self._steer_rows], out.upper[self._steer_rows] = -np.inf, np.inf
         if actuators is not None:
-            self._hold_failed(actuators, F_N)
+            self._hold_failed(actuators, np.array(F_n))
         return out
 
     def _hold_failed(self, actuators: ActuatorLimits, F_N: np.ndarray) -> None:
@@ -193,12 +224,3 @@ class LimitBuilder:
         out.lower[self._drive[lost]] = out.upper[self._drive[lost]] = held[lost, 0]
         stuck = ~actuators.steering
         out.lower[self._steer[stuck]] = out.upper[self._steer[stuck]] = held[stuck, 1]
-
-    def _lateral_reach(self, delta: np.ndarray, v_c: np.ndarray, x_prev: np.ndarray) -> np.ndarray:
-        """Per tick, how far e_y . x_i can move at the steering rate limit (module docstring),
-        from the contact-frame velocity (3.80) and the lateral slope of (3.86)."""
-        w = self.p.wheel
-        v = contact_frame_velocity(delta, v_c)
-        sech = 1.0 / np.cosh(w.k_vy * v[:, 1])
-        slope = (w.mu_y * w.k_vy) * np.abs(v[:, 0]) * (sech * sech)
-        return (slope + np.hypot(x_prev[0::2], x_prev[1::2])) * (self.p.steer_rate_max * self.dt)
