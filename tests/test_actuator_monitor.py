@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from controller.actuator_monitor import ActuatorMonitor, MonitorParameters, steering_torque_range
+from controller.actuator_monitor import (DRIVE_THRESHOLD, STEER_THRESHOLD, ActuatorMonitor,
+                                         MonitorParameters, steering_torque_range)
 from controller.wheel_ground_model import DEFAULT_PARAMETERS as W, contact_forces
 
 DT = 1e-3
@@ -56,22 +57,24 @@ def rise_time(fraction, omega=10.0):
 def test_a_healthy_wheel_has_no_residual_and_never_trips():
     T = np.full(6, 10.0)
     monitor, first, _ = simulate(5.0, T, np.ones(6), t_fault=np.inf)
-    assert np.all(np.abs(monitor.residual_drive) < 1e-3)     # Euler against the filter's ZOH
+    # the raw residual is Euler against the filter's ZOH (5e-5 N m); what is left is the start
+    # transient (the filtered omega_dot lags the wheel's first acceleration) in the slow bias
+    assert np.all(np.abs(monitor.residual_drive) < 0.1 * DRIVE_THRESHOLD)
     assert np.all(first < 0)
 
 
 def test_lost_and_scaled_drives_are_detected_isolated_and_their_factor_recovered():
     """Wheel 2 loses its torque and wheel 5 keeps half at 1 s, under 12 N m: residuals 12 and
-    6 N m (above the 5 N m threshold), detection after 0.5 s persistence plus the filter's
-    rise to the threshold (the filter's step response, ``rise_time``), factors 0 and 0.5; the
-    others untouched."""
+    6 N m (above the 2.5 N m threshold), detection after 0.5 s persistence plus the filter's
+    rise to the threshold (the filter's step response, ``rise_time``; 30 ms for the start
+    transient left in the slow bias), factors 0 and 0.5; the others untouched."""
     T = np.full(6, 12.0)
     factor = np.array([1.0, 0.0, 1.0, 1.0, 0.5, 1.0])
     monitor, first, _ = simulate(4.0, T, factor, t_fault=1.0)
     assert monitor.drive_fault.tolist() == [False, True, False, False, True, False]
     delay = (first[[1, 4]] * DT) - 1.0
-    expected = [0.5 + rise_time(5.0 / 12.0), 0.5 + rise_time(5.0 / 6.0)]
-    assert delay == pytest.approx(expected, abs=0.01)
+    expected = [0.5 + rise_time(DRIVE_THRESHOLD / 12.0), 0.5 + rise_time(DRIVE_THRESHOLD / 6.0)]
+    assert delay == pytest.approx(expected, abs=0.03)
     assert monitor.drive_factor[1] == 0.0
     assert monitor.drive_factor[4] == pytest.approx(0.5, abs=0.02)
     assert monitor.residual_drive[1] == pytest.approx(12.0, rel=0.02)
@@ -86,7 +89,7 @@ def test_a_stuck_steering_is_detected_and_only_there():
     assert monitor.steer_fault.tolist() == stuck.tolist()
     # the 8 N m that no longer turn it, plus the stop's own transient (I_z times the rate
     # it loses), which only brings the detection forward
-    assert 0.5 <= first[0] * DT - 0.5 <= 0.5 + rise_time(5.0 / 8.0) + 0.01
+    assert 0.5 <= first[0] * DT - 0.5 <= 0.5 + rise_time(STEER_THRESHOLD / 8.0) + 0.01
     limits = monitor.limits()
     assert limits.steering.tolist() == (~stuck).tolist() and np.all(limits.drive == 1.0)
 
