@@ -216,3 +216,30 @@ def test_a_drive_without_torque_rolls_free_and_still_carries_lateral_force():
     assert abs(F[2]) < 1e-9                              # wheel 2: no longitudinal force
     assert abs(F[3]) > 1.0                               # its lateral force remains
     assert np.allclose(allocation_matrix(np.zeros(3)) @ F, u, atol=1e-9)
+
+
+@pytest.mark.parametrize("params, field, message", [
+    ({"fdir": "recover"}, "fdir", 'needs allocation = "constrained"'),
+    ({"allocation": "constrained", "compiled": True}, "compiled", "no constrained allocation"),
+    ({"fdir": "detect", "compiled": True}, "compiled", "no fault detection"),
+    ({"objective": "maxmin"}, "objective", "'traction' or 'minmax'"),
+])
+def test_atc2_refuses_what_it_cannot_run(params, field, message):
+    from controller.atc2 import Atc2Controller
+    from controller.parameters import ControllerParameterError, validate_parameters
+    with pytest.raises(ControllerParameterError) as err:
+        validate_parameters("atc2", Atc2Controller.Parameters, params)
+    assert [p.field for p in err.value.problems] == [field]
+    assert message in str(err.value)
+
+
+def test_atc2_publishes_the_constrained_and_fdir_diagnostics_only_when_asked():
+    from controller.atc2 import CONSTRAINED_LAYOUT, DIAGNOSTICS, FDIR_LAYOUT, Atc2Controller
+    from controller.parameters import validate_parameters
+    for params, extra in (({}, 0), ({"allocation": "constrained"}, len(CONSTRAINED_LAYOUT.signals)),
+                          ({"allocation": "constrained", "fdir": "recover"},
+                           len(CONSTRAINED_LAYOUT.signals) + len(FDIR_LAYOUT.signals))):
+        controller = Atc2Controller()
+        controller.reset(validate_parameters("atc2", Atc2Controller.Parameters, params), 1e-3)
+        assert len(controller.diagnostics) == len(DIAGNOSTICS) + extra
+        assert len(controller.diagnostic_values()) == len(controller.diagnostics)
