@@ -220,33 +220,22 @@ class Atc2Controller(Controller):
     def reset(self, params: Atc2Parameters, dt: float) -> None:
         self.dt = dt
         self.sensors = SENSOR_LAYOUT.allocate()          # named views, refilled every tick
-        constrained = params.allocation == "constrained"
-        monitored = params.fdir != "off"
+        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
+        constrained, monitored = params.allocation == "constrained", params.fdir != "off"
+        self.constrained_diag = CONSTRAINED_LAYOUT.allocate() if constrained else None
+        self.fdir_diag = FDIR_LAYOUT.allocate() if monitored else None
         self.diagnostics = DIAGNOSTICS + (CONSTRAINED_LAYOUT.signals if constrained else ()) \
             + (FDIR_LAYOUT.signals if monitored else ())
-        self.diag = DIAGNOSTIC_LAYOUT.allocate()          # named slots, written in place
         self.kernel = None
-        if params.compiled:
+        if params.compiled:            # (the parameters refuse compiled with limits or fdir)
             from .compiled.atc2_kernel import Atc2Kernel
             self.kernel = Atc2Kernel(params, dt)
             self._commands = np.empty(len(self.outputs))
             return
         self.rover = RoverLevelController(params.k_r0, params.k_rI,
                                           windup_threshold=params.windup_threshold)
-        self.allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize,
-                                     params.solver,
-                                     ConstrainedAllocation(params.objective) if constrained else None)
-        self.limits = LimitBuilder(LimitParameters(
-            traction_limit=params.traction_limit, polygon_sides=params.friction_polygon_sides,
-            steering_rate=params.steering_rate_limit), dt) if constrained else None
-        self.constrained_diag = CONSTRAINED_LAYOUT.allocate() if constrained else None
-        self._saturated = None
-        self.monitor = ActuatorMonitor(MonitorParameters(
-            drive_threshold=params.fdir_drive_threshold, steer_threshold=params.fdir_steer_threshold,
-            persistence=params.fdir_persistence), dt) if monitored else None
-        self.recover = params.fdir == "recover"
-        self.fdir_diag = FDIR_LAYOUT.allocate() if monitored else None
-        self._T_steer = np.zeros(6)
+        self._reset_allocation(params, dt, constrained)
+        self._reset_monitor(params, dt, monitored)
         self.wheels = WheelLevelController()
         self.force_filter = DerivativeFilter(params.force_filter_omega, dt)
         self.velocity_filter = DerivativeFilter(params.velocity_filter_omega, dt)
@@ -254,6 +243,24 @@ class Atc2Controller(Controller):
                          if params.drive_force_observer else None)
         self._bias = None
         self._u_tilde = None
+
+    def _reset_allocation(self, params: Atc2Parameters, dt: float, constrained: bool) -> None:
+        """(4.45), with the limits and their QP when ``constrained``."""
+        self.allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize,
+                                     params.solver,
+                                     ConstrainedAllocation(params.objective) if constrained else None)
+        self.limits = LimitBuilder(LimitParameters(
+            traction_limit=params.traction_limit, polygon_sides=params.friction_polygon_sides,
+            steering_rate=params.steering_rate_limit), dt) if constrained else None
+        self._saturated = None
+
+    def _reset_monitor(self, params: Atc2Parameters, dt: float, monitored: bool) -> None:
+        """The actuator monitor when ``monitored``; recovery with ``fdir = "recover"``."""
+        self.monitor = ActuatorMonitor(MonitorParameters(
+            drive_threshold=params.fdir_drive_threshold, steer_threshold=params.fdir_steer_threshold,
+            persistence=params.fdir_persistence), dt) if monitored else None
+        self.recover = params.fdir == "recover"
+        self._T_steer = np.zeros(6)
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
         if self.kernel is not None:

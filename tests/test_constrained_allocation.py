@@ -236,7 +236,8 @@ def test_atc2_refuses_what_it_cannot_run(params, field, message):
 def test_atc2_publishes_the_constrained_and_fdir_diagnostics_only_when_asked():
     from controller.atc2 import CONSTRAINED_LAYOUT, DIAGNOSTICS, FDIR_LAYOUT, Atc2Controller
     from controller.parameters import validate_parameters
-    for params, extra in (({}, 0), ({"allocation": "constrained"}, len(CONSTRAINED_LAYOUT.signals)),
+    for params, extra in (({}, 0), ({"compiled": True}, 0),
+                          ({"allocation": "constrained"}, len(CONSTRAINED_LAYOUT.signals)),
                           ({"allocation": "constrained", "fdir": "recover"},
                            len(CONSTRAINED_LAYOUT.signals) + len(FDIR_LAYOUT.signals))):
         controller = Atc2Controller()
