@@ -9,6 +9,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from controller import kinematics
 from controller.compiled.replay import relative_differences
 from controller.wheel_force_limits import drive_torque_range
 from cosim.core.orchestrator import run_scenario
@@ -61,6 +62,32 @@ def test_every_limit_holds_at_every_tick_when_the_demand_exceeds_them(runs):
     stage = f["diag.atc2.alloc_stage"].to_numpy()
     assert np.all(stage >= 1)                        # the solver never failed
     assert np.mean(stage >= 3) > 0.5                 # F_x short for most of the run
+
+
+@pytest.mark.slow
+def test_the_lateral_force_moves_no_faster_than_the_steering_rate_allows(runs):
+    """Steering rows: per tick, abs(e_y(delta) . (x_k - x_k-1)) <= (mu_y k_vy sech^2(k_vy
+    v_c,y) abs(v_c,x) + ||x_k-1||) delta_dot_max dt, with x = F / F_N, the contact-point
+    velocities from the recorded rover and bogie states (3.5), (3.80)."""
+    f = runs["tight"]
+    F = np.stack([columns(f, "diag.atc2.F_opt.{}.x"), columns(f, "diag.atc2.F_opt.{}.y")], axis=2)
+    F_N = np.maximum(columns(f, "diag.atc2.F_N_est.{}"), 1.0)
+    x = F / F_N[:, :, None]
+    delta = columns(f, "delta[{}]")
+    states = lambda name, n: np.column_stack([f[f"{name}[{k}]"].to_numpy() for k in range(1, n + 1)])
+    v_r, w_r, q_b, qd_b = states("v_r", 3), states("w_r", 3), states("q_b", 3), states("qd_b", 3)
+    mu_y, k_vy = np.tan(np.radians(15.0)), 10.0
+    worst = 0.0
+    for k in range(1, len(f)):
+        v_c = kinematics.at(q_b[k]).contact_velocities(np.concatenate([v_r[k], w_r[k], qd_b[k]]))
+        c, s = np.cos(delta[k]), np.sin(delta[k])
+        v_x, v_y = c * v_c[:, 0] + s * v_c[:, 1], c * v_c[:, 1] - s * v_c[:, 0]
+        x_prev = F[k - 1] / F_N[k][:, None]
+        reach = (mu_y * k_vy * np.abs(v_x) / np.cosh(k_vy * v_y) ** 2
+                 + np.hypot(x_prev[:, 0], x_prev[:, 1])) * 0.24e-3
+        moved = np.abs(-s * (x[k, :, 0] - x_prev[:, 0]) + c * (x[k, :, 1] - x_prev[:, 1]))
+        worst = max(worst, float(np.max(moved - reach)))
+    assert worst <= 1e-9
 
 
 @pytest.mark.slow
