@@ -155,3 +155,13 @@ def test_format_value():
     assert report.format_value(0.012345, 100) == "1.23"
     assert report.format_value([63.0, 62.0, 64.0]) == "63 (62…64)"
     assert report.format_value([None, None]) == "n/a"
+
+
+def test_the_runs_table_names_the_actuator_faults():
+    from cosim.analysis.report import describe_faults
+    faults = [{"wheel": "RM", "actuator": "drive", "kind": "no_torque", "start": 120.0},
+              {"wheel": 1, "actuator": "steering", "kind": "stuck", "angle": 0.5, "start": 60.0},
+              {"wheel": "LR", "actuator": "drive", "kind": "scaled", "factor": 0.25}]
+    assert describe_faults(faults) == ("RM drive no_torque from 120 s; 1 steering stuck angle 0.5 "
+                                       "from 60 s; LR drive scaled factor 0.25 from 0 s")
+    assert describe_faults([]) == "-"

@@ -721,6 +721,16 @@ def _esc(x) -> str:
     return html.escape(str(x))
 
 
+def describe_faults(faults: list[dict]) -> str:
+    """A scenario's ``[[faults]]`` as one line: ``RM drive no_torque from 120 s; ...``
+    (``-`` for none)."""
+    def one(f: dict) -> str:
+        extra = "".join(f" {key} {f[key]:g}" for key in ("factor", "angle") if key in f)
+        return f"{f.get('wheel', '?')} {f.get('actuator', '?')} {f.get('kind', '?')}{extra} " \
+               f"from {f.get('start', 0.0):g} s"
+    return "; ".join(one(f) for f in faults) or "-"
+
+
 def _runs_table(runs: list[RunView]) -> str:
     rows = []
     for r in runs:
@@ -730,12 +740,13 @@ def _runs_table(runs: list[RunView]) -> str:
             f"<tr><td><span class='swatch' style='background:{r.colour}'></span>{_esc(r.label)}</td>"
             f"<td>{_esc(r.dir)}</td><td>{_esc(sc.get('name', ''))}</td>"
             f"<td>{_esc(r.controller)} {_esc(params) if params else ''}</td>"
+            f"<td>{_esc(describe_faults(sc.get('faults', [])))}</td>"
             f"<td>{_esc(r.record.get('status', ''))} {_esc(r.record.get('reason', ''))}</td>"
             f"<td class='num'>{_esc(sc.get('duration', ''))}</td>"
             f"<td class='num'>{_esc(r.record.get('rows', ''))}</td>"
             f"<td class='note'>{_esc(r.problem)}</td></tr>")
     return ("<table><tr><th>run</th><th>directory</th><th>scenario</th><th>controller (params)</th>"
-            "<th>status</th><th>duration (s)</th><th>ticks</th><th></th></tr>" + "".join(rows) + "</table>")
+            "<th>actuator faults</th><th>status</th><th>duration (s)</th><th>ticks</th><th></th></tr>" + "".join(rows) + "</table>")
 
 
 def _headline_table(runs: list[RunView]) -> str:
