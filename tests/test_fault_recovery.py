@@ -1,7 +1,7 @@
 """ATC2 with a failed actuator (scenarios/fault_drive.toml, fault_steer.toml, the faults moved
 earlier and the runs shortened): the fault is detected from the residuals within a stated
-time and only on its own axis, and after recovery the tracking error is a fraction of that
-without recovery on the same fault."""
+time and only on its own axis, after recovery the tracking error is a fraction of that
+without recovery on the same fault, and healthy runs raise no fault."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from controller.actuator_monitor import DRIVE_THRESHOLD, STEER_THRESHOLD
 from cosim.core.orchestrator import run_scenario
 from cosim.core.scenario import load_scenario
 from fmus.build import build_fmu
@@ -109,3 +110,19 @@ def test_after_recovery_the_stuck_steering_costs_a_fraction_of_the_tracking(stee
     for axis, bound in STEER_BOUNDS.items():
         assert recovered[axis] <= bound, (axis, recovered[axis], blind[axis])
     assert recovered["w_z"] < blind["w_z"] / 4
+
+
+@pytest.mark.parametrize("scenario, params", [
+    ("uneven", '{fdir="detect"}'),
+    ("nominal_terra", '{fdir="detect", drive_force_observer=true}'),
+])
+def test_no_fault_is_detected_on_healthy_runs(tmp_path, scenario, params):
+    """The first 40 s (the front wheels cross the kink at about 30 s) of the uneven run and
+    of the nominal run on TerRA soil, where the controller's contact model is wrong by up to
+    4.7 N m of drive torque: no detection, and every residual less its bias within half its
+    threshold (the full 200 s runs: docs/constrained-allocation.md)."""
+    f = run(f"scenarios/{scenario}.toml", tmp_path / scenario, params, 40.0)
+    for kind, threshold in (("drive", DRIVE_THRESHOLD), ("steer", STEER_THRESHOLD)):
+        assert not any(f[f"diag.atc2.fault_{kind}.{i}"].any() for i in range(1, 7)), kind
+        worst = max(f[f"diag.atc2.residual_{kind}.{i}"].abs().max() for i in range(1, 7))
+        assert worst <= threshold / 2, (kind, worst)
