@@ -4,9 +4,11 @@ Records a short nominal run (ATC2, inproc, ``--seconds`` s, default 10), then re
 sensor rows through three numpy ATC2 controllers in this process, timing per tick the
 allocation with everything it needs (for the constrained ones the limit rows and the QPs):
 ``dissertation`` (4.45); ``constrained`` (DAQP, traction objective, default limits: nothing
-binds on the nominal run); ``constrained_tight`` (traction limit 0.05, so that friction rows
-bind and shortfall stages run). Median and p99 of each, in one run. The issue's bars for the
-constrained allocation: median <= 50 us, p99 <= 200 us.
+binds on the nominal run); ``constrained_tight`` (traction limit 0.0005, below what the start
+needs: the friction rows bind and the shortfall stages 3-4 run every tick, three QPs; the
+worst case). Median and p99 of each in one run, and the constrained cases' median less the
+dissertation's (what the limits and the QPs add). The issue's bars for the constrained
+allocation: median <= 50 us, p99 <= 200 us.
 
 Solver comparison: every 10th tick of ``constrained_tight`` the stage-1 QP is solved again
 by DAQP from scratch (``daqp.solve``) and by quadprog (Goldfarb-Idnani, no warm start), both
@@ -41,7 +43,7 @@ from controller.compiled.replay import read_run  # noqa: E402
 from controller.parameters import validate_parameters  # noqa: E402
 
 CASES = {"dissertation": {}, "constrained": {"allocation": "constrained"},
-         "constrained_tight": {"allocation": "constrained", "traction_limit": 0.05}}
+         "constrained_tight": {"allocation": "constrained", "traction_limit": 0.0005}}
 
 
 def record(seconds: float, out: Path) -> Path:
@@ -124,6 +126,8 @@ def main() -> int:
         result[f"{case}_median_us"] = float(np.median(us))
         result[f"{case}_p99_us"] = float(np.percentile(us, 99))
         print(f"{case:<20} {np.median(us):8.1f} {np.percentile(us, 99):8.1f} {us.max():8.1f}")
+    for case in ("constrained", "constrained_tight"):
+        result[f"{case}_added_median_us"] = result[f"{case}_median_us"] - result["dissertation_median_us"]
     result["constrained_tight_stage_counts"] = {str(s): int(n) for s, n in
                                                 zip(*np.unique(stages, return_counts=True))}
     result.update(compare_solvers(samples))
