@@ -10,7 +10,7 @@ worst case). Median and p99 of each in one run, and the constrained cases' media
 dissertation's (what the limits and the QPs add). The issue's bars for the constrained
 allocation: median <= 50 us, p99 <= 200 us.
 
-Solver comparison: every 10th tick of ``constrained_tight`` the stage-1 QP is solved again
+Solver comparison: every 10th tick of ``constrained`` the stage-1 QP is solved again
 by DAQP from scratch (``daqp.solve``) and by quadprog (Goldfarb-Idnani, no warm start), both
 on the same matrices, and the largest difference of their solutions is reported.
 
@@ -114,15 +114,17 @@ def main() -> int:
     samples, stages = [], []
 
     def sample(controller, tick):
-        stages.append(controller.allocation.constrained.diagnostics.stage)
         if tick % 10 == 0:
-            qp = controller.allocation.constrained.last_problem(1)
-            samples.append(copy.deepcopy(qp))
+            samples.append(copy.deepcopy(controller.allocation.constrained.last_problem(1)))
+
+    def stage(controller, tick):
+        stages.append(controller.allocation.constrained.diagnostics.stage)
 
     print(f"Allocation per tick over {len(ticks)} replayed ticks of the nominal run (us)")
     print(f"{'case':<20} {'median':>8} {'p99':>8} {'max':>8}")
     for case, params in CASES.items():
-        us = replay_timed(params, ticks, inputs, sample if case == "constrained_tight" else None)
+        us = replay_timed(params, ticks, inputs, {"constrained": sample,
+                                                  "constrained_tight": stage}.get(case))
         result[f"{case}_median_us"] = float(np.median(us))
         result[f"{case}_p99_us"] = float(np.percentile(us, 99))
         print(f"{case:<20} {np.median(us):8.1f} {np.percentile(us, 99):8.1f} {us.max():8.1f}")
