@@ -1,7 +1,9 @@
 """The main job: the dissertation's nominal scenario with ATC2, ATC2 at rho = 0 and ICR.
 
 Runs ``scenarios/nominal.toml`` three times (each controller in its own
-process over the scenario's bus), stores the metrics of each run, writes the
+process over the scenario's bus, each in its compiled kernel: the same
+equations as the numpy reference, equal to rounding, see
+``controller.compiled``), stores the metrics of each run, writes the
 comparison report and returns its path with the headline metrics table. The
 evaluation window is Section 5.2.3's 90-200 s, clipped to the run.
 """
@@ -19,9 +21,9 @@ from ..core.scenario import load_scenario
 
 NOMINAL = Path(__file__).resolve().parents[2] / "scenarios" / "nominal.toml"
 WINDOW = (90.0, 200.0)  # s, the nominal evaluation window (Section 5.2.3)
-RUNS = (("atc2", ["controller.name=\"atc2\"", "controller.params.optimize=true"]),
-        ("atc2-rho0", ["controller.name=\"atc2\"", "controller.params.optimize=false"]),
-        ("icr", ["controller.name=\"icr\"", "controller.params={}"]))
+RUNS = (("atc2", ["controller.name=\"atc2\"", "controller.params={optimize=true, compiled=true}"]),
+        ("atc2-rho0", ["controller.name=\"atc2\"", "controller.params={optimize=false, compiled=true}"]),
+        ("icr", ["controller.name=\"icr\"", "controller.params={compiled=true}"]))
 
 
 def run_demo(out_dir: Path, stop_time: float | None = None, transport: str | None = None,
