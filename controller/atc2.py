@@ -56,7 +56,7 @@ from .rover_level import K_R0, K_RI, TERM_NAMES, WINDUP_THRESHOLD, RoverLevelCon
 from .rover_signals import GROUPS, reference
 from .signals import PortLayout, Signal
 from .traction_optimizer import DEFAULT_TAU, DEFAULT_UPDATE_EVERY
-from .wheel_force_limits import POLYGON_SIDES, TRACTION_LIMIT, Limit, LimitBuilder, LimitParameters
+from .wheel_force_limits import POLYGON_SIDES, TRACTION_LIMIT, LimitBuilder, LimitParameters
 from .wheel_level import WheelLevelController
 
 WHEELS = range(1, 7)
@@ -336,12 +336,10 @@ class Atc2Controller(Controller):
     def _record_constrained(self, d) -> None:
         """The constrained allocation's diagnostics, and the axes it left short (held in the
         integrator at the next tick)."""
-        c, out, kind, wheel = self.allocation.constrained.diagnostics, self.constrained_diag, \
-            self.limits.kind, self.limits.wheel
+        c, out = self.allocation.constrained.diagnostics, self.constrained_diag
         out.F_u[:], out.stage[0], out.shortfall[:] = d.F_u, c.stage, c.shortfall
-        for slot, limit in ((out.active_friction, Limit.FRICTION), (out.active_drive, Limit.DRIVE),
-                            (out.active_steering, Limit.STEERING)):
-            slot[:] = np.bincount(wheel[c.active & (kind == limit)], minlength=6) > 0
+        out.active_friction[:], out.active_drive[:], out.active_steering[:] = \
+            self.limits.binding(c.active)
         out.iterations[0] = c.iterations
         self._saturated = np.abs(c.shortfall) > SATURATION_TOLERANCE
 

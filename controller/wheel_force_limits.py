@@ -166,15 +166,11 @@ class LimitBuilder:
         self._drive_rows = slice(n_f, n_f + N_WHEELS)
         self._steer_rows = slice(n_f + N_WHEELS, n_rows)
 
-    @property
-    def kind(self) -> np.ndarray:
-        """The ``Limit`` of each row (m,)."""
-        return self._limits.kind
-
-    @property
-    def wheel(self) -> np.ndarray:
-        """The wheel index 0-5 of each row (m,)."""
-        return self._limits.wheel
+    def binding(self, active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per wheel (6,) each, whether its friction, drive or steering rows bind, from the
+        binding rows ``active`` (m,) bool of a solution."""
+        friction = active[:self.n_friction].reshape(N_WHEELS, self.p.polygon_sides).any(axis=1)
+        return friction, active[self._drive_rows], active[self._steer_rows]
 
     def limits(self, F_N: np.ndarray, omega: np.ndarray, delta: np.ndarray, v_c: np.ndarray,
                x_prev: np.ndarray | None, actuators: ActuatorLimits | None = None) -> ForceLimits:

@@ -244,3 +244,16 @@ def test_atc2_publishes_the_constrained_and_fdir_diagnostics_only_when_asked():
         controller.reset(validate_parameters("atc2", Atc2Controller.Parameters, params), 1e-3)
         assert len(controller.diagnostics) == len(DIAGNOSTICS) + extra
         assert len(controller.diagnostic_values()) == len(controller.diagnostics)
+
+
+def test_binding_rows_are_reported_per_wheel_and_kind():
+    builder = LimitBuilder(LimitParameters())
+    limits = builder.limits(SLOPE_F_N, STRAIGHT["omega"], STRAIGHT["delta"], STRAIGHT["v_c"], None)
+    active = np.zeros(len(limits.kind), dtype=bool)
+    active[np.flatnonzero((limits.kind == Limit.FRICTION) & (limits.wheel == 2))[5]] = True
+    active[np.flatnonzero((limits.kind == Limit.DRIVE) & (limits.wheel == 4))] = True
+    active[np.flatnonzero((limits.kind == Limit.STEERING) & (limits.wheel == 0))] = True
+    friction, drive, steering = builder.binding(active)
+    assert np.flatnonzero(friction).tolist() == [2]
+    assert np.flatnonzero(drive).tolist() == [4]
+    assert np.flatnonzero(steering).tolist() == [0]
