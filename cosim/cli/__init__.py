@@ -60,6 +60,25 @@ def _run(args: argparse.Namespace) -> int:
     return outcome.exit_code
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from ..sweep import load_sweep, run_sweep
+    if args.workers is not None and args.workers < 1:
+        print(f"rover-cosim: error: --workers {args.workers}: needs at least 1", file=sys.stderr)
+        return 2
+    sweep = load_sweep(args.sweep)
+    out = Path(args.out or Path("results") / "sweeps" / sweep.spec.name)
+    print(f"{sweep.spec.name}: {len(sweep.runs)} runs ({', '.join(sweep.fields) or 'no axes'} "
+          f"x {len({r.controller for r in sweep.runs})} controller(s)) into {out}", flush=True)
+    outcome = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
+                        progress=sys.stderr.isatty())
+    c = outcome.counts
+    print(f"{sweep.spec.name}: {c['completed']} completed ({c['reused']} from before), "
+          f"{c['aborted']} aborted, {c['failed']} failed of {c['runs']}"
+          f"{'; interrupted' if outcome.interrupted else ''}")
+    print(f"summary: {out / 'sweep.parquet'}")
+    return outcome.exit_code
+
+
 def _serve(args: argparse.Namespace) -> int:
     from controller import registry
     from ..core.controller_session import ControllerSession, serve
@@ -170,6 +189,15 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a scenario field, e.g. plant.parameters.k_s=2e5")
     run.add_argument("--realtime", action="store_true", help="pace to the wall clock")
     run.set_defaults(run=_run)
+    sweep = sub.add_parser("sweep", help="run a sweep file: a scenario over axes of fields and "
+                           "controllers, one task per run on dask.distributed")
+    sweep.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="an existing dask scheduler (default: a LocalCluster on this machine)")
+    sweep.add_argument("--workers", type=int,
+                       help="worker processes of the LocalCluster (default: one per core)")
+    sweep.add_argument("--out", help="output folder (default results/sweeps/<name>)")
+    sweep.set_defaults(run=_sweep)
     report = sub.add_parser("report", help="metrics and the HTML comparison report of runs")
     report.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
     report.add_argument("--out", required=True, help="report folder (index.html)")

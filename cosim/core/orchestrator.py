@@ -77,7 +77,7 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         link = None
         try:
             if attach is None:
-                _prepare_controller(scenario.controller)
+                prepare_controller(scenario.controller)
             link = ControllerLink(transport, scenario.controller.name, attach, scenario.bus.udp_poll)
             loop = Lockstep(scenario, plant, link)
         except (KeyboardInterrupt, handshake.HandshakeError, TransportError) as err:
@@ -111,7 +111,7 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     return RunOutcome(out_dir, status, reason, last_tick, exit_code)
 
 
-def _prepare_controller(config: ControllerConfig) -> None:
+def prepare_controller(config: ControllerConfig) -> None:
     """The controller's ``prepare`` with the scenario's parameters, in this process before
     its own starts; a line it announces goes to stderr."""
     cls = registry.controller_class(config.name)

@@ -7,6 +7,7 @@ import platform
 import subprocess
 from importlib import metadata
 from pathlib import Path
+from typing import Sequence
 
 PACKAGES = ("numpy", "scipy", "pandas", "pyarrow", "pyzmq", "fmpy", "rumoca", "pydantic")
 REPO_DIR = Path(__file__).resolve().parents[2]
@@ -25,9 +26,10 @@ def git_commit() -> dict[str, object]:
     return {"commit": git("rev-parse", "HEAD"), "dirty": bool(status) if status is not None else None}
 
 
-def package_versions() -> dict[str, str | None]:
+def package_versions(names: Sequence[str] = PACKAGES) -> dict[str, str | None]:
+    """Python's version and those of the packages ``names`` (None: not installed)."""
     versions = {"python": platform.python_version()}
-    for name in PACKAGES:
+    for name in names:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Sequence
 
 from pydantic import (BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator,
                       model_validator)
@@ -226,12 +226,14 @@ class Scenario(_Strict):
         return round(self.duration / self.step_size)
 
 
-def load_scenario(path: Path, overrides: list[str] = (), controller: str | None = None) -> Scenario:
+def load_scenario(path: Path, overrides: Sequence[str] = (), controller: str | None = None,
+                  fields: Sequence[tuple[Sequence[str], Any]] = ()) -> Scenario:
     """The validated scenario of ``path`` with ``key=value`` overrides applied.
 
     ``controller`` (``--controller``) runs that controller instead of the file's: the file's
     ``controller.params`` belong to the file's controller and are dropped for another one
-    (its defaults apply; ``overrides`` may set its params)."""
+    (its defaults apply; ``overrides`` may set its params). ``fields`` are overrides already
+    parsed, (path of keys, value), applied after ``overrides`` (a sweep's values)."""
     path = Path(path)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -245,6 +247,8 @@ def load_scenario(path: Path, overrides: list[str] = (), controller: str | None 
             else {"name": controller}
     for override in overrides:
         _apply_override(path, raw, override)
+    for keys, value in fields:
+        _set_field(path, raw, list(keys), value)
     _resolve_heightmap_file(path, raw)
     try:
         return Scenario.model_validate(raw)
@@ -280,13 +284,17 @@ def _apply_override(path: Path, raw: dict, override: str) -> None:
     key, sep, text = override.partition("=")
     if not sep or not key.strip():
         raise ScenarioError(f"--set {override!r}: expected key=value")
-    parts = key.strip().split(".")
+    _set_field(path, raw, key.strip().split("."), _toml_value(text.strip()))
+
+
+def _set_field(path: Path, raw: dict, keys: list[str], value: Any) -> None:
+    """``raw[keys[0]][keys[1]]... = value``, creating the tables on the way."""
     table = raw
-    for part in parts[:-1]:
+    for part in keys[:-1]:
         table = table.setdefault(part, {})
         if not isinstance(table, dict):
-            raise ScenarioError(f"{path}: --set {key}: {part!r} is not a table")
-    table[parts[-1]] = _toml_value(text.strip())
+            raise ScenarioError(f"{path}: --set {'.'.join(keys)}: {part!r} is not a table")
+    table[keys[-1]] = value
 
 
 def _toml_value(text: str) -> Any:

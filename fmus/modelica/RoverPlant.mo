@@ -273,7 +273,9 @@ model RoverPlant
   parameter Real kink2_turn(unit="rad") = 0 "Change of the slope angle at the second kink (0: none; -kink_angle: level again after it)";
   parameter Real kink_tan(unit="1") = tan(kink_angle) "Slope after the first kink";
   parameter Real kink2_jump(unit="1") = tan(kink_angle + kink2_turn) - tan(kink_angle) "Change of the slope at the second kink";
-  parameter Real uneven_amplitude[6](each unit="m") = {0.02, 0.014, 0.01, 0.007, 0.005, 0.003} "Amplitudes of the sinusoidal unevenness components";
+  parameter Real uneven_scale = 1 "Factor on the default unevenness amplitudes (0: the kink alone, 1: the amplitudes below)";
+  parameter Real uneven_amplitude[6](each unit="m") = {uneven_scale*0.02, uneven_scale*0.014, uneven_scale*0.01,
+    uneven_scale*0.007, uneven_scale*0.005, uneven_scale*0.003} "Amplitudes of the sinusoidal unevenness components";
   parameter Real uneven_wavelength[6](each unit="m") = {2.0, 1.26, 0.8, 0.5, 0.32, 0.2} "Wavelengths of the unevenness components";
   parameter Integer uneven_seed = 1 "Seed of the headings and phases of the unevenness components";
   parameter Real uneven_heading[6](each unit="rad") = {
