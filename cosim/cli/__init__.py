@@ -124,6 +124,8 @@ def _params(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from ..analysis.metrics import read_record, store_metrics
     from ..analysis.report import build_report, format_headline, run_label
+    if len(args.runs) == 1 and (args.runs[0] / "sweep.json").exists():
+        return _sweep_report(args.runs[0], Path(args.out))
     missing = [d for d in args.runs if not (Path(d) / "results.parquet").exists()]
     if missing:
         print(f"rover-cosim: error: no results.parquet in {', '.join(map(str, missing))}",
@@ -134,6 +136,16 @@ def _report(args: argparse.Namespace) -> int:
     path = build_report(list(args.runs), Path(args.out), zoom=window)
     print(format_headline(metrics))
     print(f"report: {path}")
+    return 0
+
+
+def _sweep_report(sweep_dir: Path, out: Path) -> int:
+    from ..analysis.sweep_report import build_sweep_report
+    if not (sweep_dir / "sweep.parquet").exists():
+        print(f"rover-cosim: error: {sweep_dir}: no sweep.parquet (no run of the sweep ended)",
+              file=sys.stderr)
+        return 2
+    print(f"report: {build_sweep_report(sweep_dir, out)}")
     return 0
 
 
@@ -198,8 +210,10 @@ def _parser() -> argparse.ArgumentParser:
                        help="worker processes of the LocalCluster (default: one per core)")
     sweep.add_argument("--out", help="output folder (default results/sweeps/<name>)")
     sweep.set_defaults(run=_sweep)
-    report = sub.add_parser("report", help="metrics and the HTML comparison report of runs")
-    report.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
+    report = sub.add_parser("report", help="metrics and the HTML comparison report of runs, or the "
+                            "report of a sweep (one folder with sweep.json)")
+    report.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR",
+                        help="run folders, or one sweep folder")
     report.add_argument("--out", required=True, help="report folder (index.html)")
     report.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
                         help="evaluation window and plot zoom in s (nominal: 90 200)")
