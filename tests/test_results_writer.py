@@ -3,6 +3,8 @@ wrote them, every row kept when a run (or a write) fails part-way."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -11,6 +13,7 @@ import pytest
 from controller.signals import Signal
 from cosim.core import results
 from cosim.core.results import ResultRecorder, ResultWriteError, ResultWriter
+from support.synthetic_runs import write_run
 
 DT = 1e-3
 COLUMNS = tuple(Signal(f"s{i}", "m", f"signal {i}") for i in range(40))
@@ -25,7 +28,7 @@ def write_in_the_loop(out, data: np.ndarray) -> None:
     """The reference: each row group converted and written where it fills (the writer before
     the background thread), the same schema and options."""
     schema = results._schema(COLUMNS)
-    writer = pq.ParquetWriter(out / "results.parquet", schema, use_dictionary=False)
+    writer = results.parquet_writer(out / "results.parquet", schema)
     with open(out / "results.csv", "w") as csv:
         csv.write(",".join(["tick", "time[s]"] + [f"{c.name}[{c.unit}]" for c in COLUMNS]) + "\n")
         for start in range(0, len(data), ROW_GROUP):
@@ -121,3 +124,19 @@ def test_an_interrupt_while_buffers_change_hands_loses_and_repeats_no_row(tmp_pa
     assert tick == ROW_GROUP - 1
     assert writer.close() == ROW_GROUP
     assert np.array_equal(_read(tmp_path), data[:ROW_GROUP])
+
+
+def test_zstd_byte_stream_split_is_smaller_than_snappy_and_the_same_values(tmp_path):
+    """The synthetic ATC2 run (40 s at 100 Hz, 231 columns): 1.61 times smaller than the same
+    table written with snappy (the 20 s nominal run's file: 1.37 times)."""
+    path = write_run(tmp_path / "r", "atc2") / "results.parquet"
+    table = pq.read_table(path)
+    pq.write_table(table, tmp_path / "snappy.parquet", compression="snappy", use_dictionary=False,
+                   row_group_size=len(table))
+    ratio = os.path.getsize(tmp_path / "snappy.parquet") / os.path.getsize(path)
+    assert 1.5 < ratio < 1.7, ratio
+    chunk = pq.ParquetFile(path).metadata.row_group(0).column(5)     # a float signal
+    assert chunk.compression == "ZSTD" and "BYTE_STREAM_SPLIT" in chunk.encodings
+    snappy = pq.read_table(tmp_path / "snappy.parquet")
+    for name in table.column_names:
+        assert np.array_equal(table[name].to_numpy(), snappy[name].to_numpy(), equal_nan=True), name

@@ -16,6 +16,12 @@ without dictionary encoding (float signals rarely repeat; it doubled the write
 time of a 160-column row group): about 1-4 us per tick instead of ~20, spent in
 the writer thread (Arrow's write releases the GIL); the tick pays the copy of
 its row.
+
+The float columns are written byte-stream-split (the bytes of each value
+position in a stream of their own: the exponent bytes of a slowly varying
+signal repeat) and zstd-compressed: the 20 s nominal ATC2 run's file
+(20000 rows of 231 columns) 22.3 MB instead of 30.4 MB with snappy, the same
+values bit for bit.
 """
 
 from __future__ import annotations
@@ -73,8 +79,7 @@ class ResultWriter:
         self.dt = dt
         self.rows_written = 0
         self.schema = _schema(self.columns)
-        self._parquet = pq.ParquetWriter(self.out_dir / "results.parquet", self.schema,
-                                         use_dictionary=False)
+        self._parquet = parquet_writer(self.out_dir / "results.parquet", self.schema)
         self._csv = open(self.out_dir / "results.csv", "w") if csv else None
         if self._csv:
             header = ["tick", "time[s]"] + [f"{c.name}[{c.unit}]" for c in self.columns]
@@ -178,6 +183,14 @@ class ResultRecorder:
 def _arrow(values: np.ndarray, kind: pa.DataType) -> pa.Array:
     """A contiguous NumPy column as an Arrow array sharing its memory (no nulls)."""
     return pa.Array.from_buffers(kind, len(values), [None, pa.py_buffer(values)])
+
+
+def parquet_writer(path: Path, schema: pa.Schema) -> pq.ParquetWriter:
+    """The writer of ``results.parquet``: zstd, the float columns byte-stream-split, no
+    dictionary encoding."""
+    floats = [f.name for f in schema if pa.types.is_floating(f.type)]
+    return pq.ParquetWriter(path, schema, compression="zstd", use_byte_stream_split=floats,
+                            use_dictionary=False)
 
 
 def _schema(columns: Sequence[Signal]) -> pa.Schema:
