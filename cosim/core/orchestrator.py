@@ -6,10 +6,10 @@ the controller session (after the controller's one-time preparation,
 ``Controller.prepare``: e.g. warming the compile cache of ``compiled = true``, so
 that neither the controller's start-up nor its handshake timeout includes
 it), and runs the lockstep loop (``cosim.core.lockstep``)
-with its observers: the result writer, the tick timer, with ``--realtime`` the
-pacer and on a terminal the progress line. ``run.json`` records the set-up
-before the loop and the outcome after it; a run that fails part-way keeps
-every completed tick and records why.
+with its observers: the result writer (the ticks and signals of ``[output]``),
+the tick timer, with ``--realtime`` the pacer and on a terminal the progress
+line. ``run.json`` records the set-up before the loop and the outcome after it;
+a run that fails part-way keeps every completed tick and records why.
 """
 
 from __future__ import annotations
@@ -28,13 +28,14 @@ from .controller_link import ControllerLink
 from .heightmap import RESOURCE as HEIGHTMAP_RESOURCE
 from .lockstep import Lockstep
 from .observer import LoopObserver
+from .output_selection import OutputSignalsError
 from .plant import FmuPlant, PlantParameterError
 from .plant_profile import plant_profile
 from .progress import ProgressLine
 from .provenance import provenance
 from .realtime import RealtimePacer
 from .results import ResultRecorder, write_run_json
-from .scenario import ControllerConfig, Scenario
+from .scenario import ControllerConfig, Scenario, ScenarioError
 from .timing import TickTimer
 from .transport import TransportError
 
@@ -59,8 +60,9 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     """Run ``scenario`` against the plant FMU ``fmu_path``; results into ``out_dir``.
 
     Raises ``handshake.HandshakeError`` or a ``TransportError`` when the session
-    cannot be opened (``run.json`` then says so); every later failure ends the
-    run with status ``aborted``, its reason and the last completed tick.
+    cannot be opened, a ``ScenarioError`` when a pattern of ``output.signals``
+    matches no signal of the run (``run.json`` then says so); every later failure
+    ends the run with status ``aborted``, its reason and the last completed tick.
     """
     transport = transport or scenario.bus.transport
     out_dir = Path(out_dir)
@@ -93,12 +95,19 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         record["frame_bytes"] = {"sensor": loop.sensor_frame.nbytes,
                                  "command": loop.command_frame.nbytes}
         write_run_json(out_dir, record)    # the session is open: frame sizes known
-        recorder = ResultRecorder(out_dir, scenario.output.row_group_ticks, scenario.output.csv)
+        output = scenario.output
+        recorder = ResultRecorder(out_dir, output.row_group_ticks, output.csv, output.every,
+                                  output.signals)
         timer = TickTimer()
         pacer = RealtimePacer(timer) if realtime else None
         try:
             status, reason, last_tick = loop.run(_in_order(pacer, recorder, timer,
                                                            ProgressLine(timer) if progress else None))
+        except OutputSignalsError as err:
+            refused = ScenarioError(f"{scenario_file}: {err}" if scenario_file else str(err))
+            record.update(status="aborted", reason=str(refused))
+            write_run_json(out_dir, record)
+            raise refused from None
         finally:
             link.close()
             soil_nodes = write_soil_surface(plant, out_dir)

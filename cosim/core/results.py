@@ -1,10 +1,13 @@
 """Run output: ``results.parquet`` written as the run goes, optional CSV, ``run.json``.
 
-One row per tick k (t = k * dt): the sensor frame sent at tick k (plant
+One row per kept tick k (t = k * dt): the sensor frame sent at tick k (plant
 outputs at t, reference trajectory at t), the commands the controller
 returned for it (applied over [t, t + dt)) and the controller's diagnostics.
-Columns: ``tick``, ``time``, then the signals; each field's Parquet metadata
-holds its ``unit`` and ``description``. Rows are buffered and written one row
+Columns: ``tick``, ``time`` (s), then the signals; each field's Parquet metadata
+holds its ``unit`` and ``description``. ``output.every`` = N keeps the ticks
+0, N, 2N, ... and ``output.signals`` the signals whose names match its
+patterns (``cosim.core.output_selection``); the default keeps every tick and
+signal. Rows are buffered and written one row
 group at a time by a background thread (``ResultWriter``: a row group's write
 stalled the tick it fell in by 10-27 ms), so a run that stops part-way keeps
 every completed tick (``ResultRecorder``, the loop observer, closes the file
@@ -14,8 +17,9 @@ A row group is handed to Arrow without per-column conversion (``pa.array`` of
 a NumPy array costs ~35 us per column, ``from_buffers`` ~2 us) and written
 without dictionary encoding (float signals rarely repeat; it doubled the write
 time of a 160-column row group): about 1-4 us per tick instead of ~20, spent in
-the writer thread (Arrow's write releases the GIL); the tick pays the copy of
-its row.
+the writer thread (Arrow's write releases the GIL). A kept tick pays the copy
+of its whole row (the writer thread picks the kept signals out of a row
+group), a tick not kept a modulo.
 
 The float columns are written byte-stream-split (the bytes of each value
 position in a stream of their own: the exponent bytes of a slowly varying
@@ -37,6 +41,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from controller.signals import Signal
+
+from .output_selection import kept_columns
 
 
 class ResultWriteError(RuntimeError):
@@ -64,18 +70,22 @@ class ResultWriter:
     one row copy and waits only when the thread has not yet written the buffer before (at
     most two row groups are in flight). The thread writes the row groups in order with the
     calls a writer in the loop would make, so the files are the same byte for byte.
-    ``close`` hands over the last partial row group, waits for the thread and closes the
-    files: every appended row is written, also when a run ends part-way (an interrupt while
-    a buffer changes hands included: a buffer handed over twice is written once). A write
-    that fails raises ``ResultWriteError`` once, in the next ``append`` that changes buffers
-    or in ``close``; the row groups written before it stay in a readable file.
+    With ``keep`` (indices into ``columns``, increasing) only those signals are written; the
+    rows appended are whole rows all the same. ``close`` hands over the last partial row
+    group, waits for the thread and closes the files: every appended row is written, also
+    when a run ends part-way (an interrupt while a buffer changes hands included: a buffer
+    handed over twice is written once). A write that fails raises ``ResultWriteError`` once,
+    in the next ``append`` that changes buffers or in ``close``; the row groups written
+    before it stay in a readable file.
     """
 
     def __init__(self, out_dir: Path, columns: Sequence[Signal], dt: float,
-                 row_group_ticks: int = 1000, csv: bool = False):
+                 row_group_ticks: int = 1000, csv: bool = False, keep: Sequence[int] | None = None):
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.columns = tuple(columns)
+        selected = keep is not None and len(keep) < len(columns)
+        self._keep = np.asarray(keep, dtype=np.intp) if selected else None
+        self.columns = tuple(columns[i] for i in keep) if selected else tuple(columns)   # written
         self.dt = dt
         self.rows_written = 0
         self.schema = _schema(self.columns)
@@ -84,14 +94,14 @@ class ResultWriter:
         if self._csv:
             header = ["tick", "time[s]"] + [f"{c.name}[{c.unit}]" for c in self.columns]
             self._csv.write(",".join(header) + "\n")
-        self._group = _RowGroup(row_group_ticks, len(self.columns))
+        self._group = _RowGroup(row_group_ticks, len(columns))
         self._tick_column = np.zeros(row_group_ticks, dtype=np.int64)     # the writer thread's
         self._value_columns = np.full((1 + len(self.columns), row_group_ticks), np.nan)  # time, signals
         self._table = pa.Table.from_arrays(
             [_arrow(self._tick_column, pa.int64())] + [_arrow(c, pa.float64()) for c in self._value_columns],
             schema=self.schema)   # over those columns: a row group is a slice of it
         self._free: queue.SimpleQueue[_RowGroup] = queue.SimpleQueue()
-        self._free.put(_RowGroup(row_group_ticks, len(self.columns)))
+        self._free.put(_RowGroup(row_group_ticks, len(columns)))
         self._full: queue.SimpleQueue[_RowGroup | None] = queue.SimpleQueue()
         self._error: BaseException | None = None
         self._reported = False
@@ -135,11 +145,13 @@ class ResultWriter:
             self._free.put(group)
 
     def _write(self, group: _RowGroup) -> None:
-        """One row group: its rows transposed into the columns of ``_table`` (t = k dt in the
-        time column), the first ``filled`` rows of that table written (numpy's copy and
-        Arrow's write release the GIL; the loop's thread runs on meanwhile)."""
+        """One row group: its rows' kept values transposed into the columns of ``_table``
+        (t = k dt in the time column), the first ``filled`` rows of that table written
+        (numpy's copy and Arrow's write release the GIL; the loop's thread runs on meanwhile)."""
         n = group.filled
         ticks, rows = group.ticks[:n], group.rows[:n]
+        if self._keep is not None:
+            rows = rows[:, self._keep]
         self._tick_column[:n] = ticks
         np.multiply(ticks, self.dt, out=self._value_columns[0, :n])
         self._value_columns[1:, :n] = rows.T
@@ -162,19 +174,25 @@ class ResultWriter:
 
 class ResultRecorder:
     """The loop observer that writes the results: a ``ResultWriter`` from the loop's start to
-    its end; ``rows`` is the number of rows written once it has ended."""
+    its end, of the ticks k with k % ``every`` == 0 and the signals that match ``signals``
+    (``OutputSignalsError`` from ``start`` if a pattern matches none); ``rows`` is the
+    number of rows written once it has ended."""
 
-    def __init__(self, out_dir: Path, row_group_ticks: int = 1000, csv: bool = False):
+    def __init__(self, out_dir: Path, row_group_ticks: int = 1000, csv: bool = False,
+                 every: int = 1, signals: Sequence[str] = ("*",)):
         self.out_dir, self.row_group_ticks, self.csv = Path(out_dir), row_group_ticks, csv
+        self.every, self.signals = every, tuple(signals)
         self.rows = 0
 
     def start(self, columns: Sequence[Signal], dt: float, n_ticks: int) -> None:
-        self._writer = ResultWriter(self.out_dir, columns, dt, self.row_group_ticks, self.csv)
+        keep = kept_columns([c.name for c in columns], self.signals)
+        self._writer = ResultWriter(self.out_dir, columns, dt, self.row_group_ticks, self.csv, keep)
         self._append = self._writer.append
 
     def tick(self, tick: int, row: np.ndarray, plant_ns: int, round_trip_ns: int,
              controller_ns: int) -> None:
-        self._append(tick, row)
+        if tick % self.every == 0:
+            self._append(tick, row)
 
     def end(self, status: str, reason: str, last_tick: int) -> None:
         self.rows = self._writer.close()

@@ -168,10 +168,19 @@ class BusConfig(_Strict):
 
 
 class OutputConfig(_Strict):
+    """What a run writes (``cosim.core.results``): ``results.parquet`` keeps the ticks k with
+    k % ``every`` == 0 and, besides ``tick`` and ``time``, the signals that match
+    ``signals``; the metrics in ``run.json`` see every tick and signal regardless."""
     dir: str | None = Field(None, description="output folder (default results/<name>-<controller>-<time>)")
     csv: bool = False
-    row_group_ticks: int = Field(5000, gt=0, description="ticks per Parquet row group (each costs "
-                                 "~20 us per column to write: a 160-column row 4.4 us at 1000 ticks, 3.0 at 5000)")
+    row_group_ticks: int = Field(5000, gt=0, description="rows (kept ticks) per Parquet row group "
+                                 "(each costs ~20 us per column to write: a 160-column row 4.4 us "
+                                 "at 1000 rows, 3.0 at 5000)")
+    every: int = Field(1, ge=1, description="keep every N-th tick, k = 0, N, 2N, ... (1: all; "
+                       "N = 10 at dt = 1 ms is 100 Hz)")
+    signals: list[str] = Field(["*"], description="signal columns kept: names or fnmatch patterns "
+                               "(`*`, `?`, `[seq]`; a pattern equal to a name such as `v_r[1]` "
+                               "matches it), each of which must match a signal of the run")
 
 
 class Scenario(_Strict):
