@@ -253,9 +253,6 @@ def test_synthetic_run_matches_the_declared_columns(atc2_run):
 
 def test_degraded_controller_ticks_are_counted(tmp_path):
     """ATC2 flags: optimizer failures, G_a rank loss, a normal force estimate below 1 N."""
-    import numpy as np
-    from cosim.analysis.metrics import controller_flags
-    from support.synthetic_runs import write_run
     n = 4000  # 40 s at dt = 0.01 s
     failed = np.zeros(n)
     failed[[10, 20, 30]] = 1.0
@@ -266,5 +263,5 @@ def test_degraded_controller_ticks_are_counted(tmp_path):
     run = write_run(tmp_path / "r", columns={"diag.atc2.optimizer_failed": failed,
                                              "diag.atc2.rank": rank,
                                              "diag.atc2.F_N_est.4": lifted})
-    assert controller_flags(run) == {"optimizer_failed_ticks": 3, "rank_deficient_ticks": 50,
-                                     "lifted_wheel_ticks": 10}
+    assert mx.compute_metrics(run)["controller_flags"] == {
+        "optimizer_failed_ticks": 3, "rank_deficient_ticks": 50, "lifted_wheel_ticks": 10}

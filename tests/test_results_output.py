@@ -1,4 +1,5 @@
-"""What a run writes (``[output]``): the ticks of ``every``, the signals of ``signals``."""
+"""What a run writes (``[output]``: ``every``, ``signals``) and the metrics it computes from
+every tick during the run, whatever the file keeps."""
 
 from __future__ import annotations
 
@@ -10,14 +11,22 @@ import pyarrow.parquet as pq
 import pytest
 
 from controller.signals import Signal
+from cosim.analysis import metrics as mx
+from cosim.analysis.metrics_recorder import MetricsRecorder
+from cosim.analysis.report import build_report
 from cosim.cli import main
 from cosim.core.output_selection import OutputSignalsError, kept_columns
 from cosim.core.orchestrator import run_scenario
-from cosim.core.results import ResultRecorder
+from cosim.core.plant import FmuPlant, PlantError
+from cosim.core.results import ResultRecorder, ResultWriter, write_run_json
 from cosim.core.scenario import ScenarioError, load_scenario
+from support.synthetic_runs import write_run
 
 REPO = Path(__file__).parents[1]
 RIG = REPO / "scenarios" / "rig_openloop.toml"
+NOMINAL = REPO / "scenarios" / "nominal.toml"
+ATC2_SHORT = ["controller.params={}", "duration=1.0", "trajectory.tau=0.1",
+              "trajectory.steps=[{t = 0.0, v_x = 0.03, v_y = 0.01, w_z = 0.03}, {t = 0.6, v_x = 0.03}]"]
 DT = 1e-3
 COLUMNS = (Signal("x", "m"), Signal("v_r[1]", "m/s"), Signal("v_r[2]", "m/s"), Signal("w_r[3]", "rad/s"),
            Signal("diag.atc2.rho.1", "N"), Signal("diag.atc2.rho.2", "N"), Signal("diag.icr.p.v_x", "m/s"))
@@ -116,3 +125,106 @@ def test_an_unmatched_pattern_ends_the_run_before_its_first_tick_in_one_line(tmp
     with pytest.raises(ScenarioError, match="^output.signals: 'nope'"):
         run_scenario(load_scenario(RIG, ["duration=0.1", 'output.signals=["nope"]']), single_wheel_rig_fmu,
                      tmp_path / "api", transport="inproc")
+
+
+# --- the metrics of every tick ----------------------------------------------------------------
+
+def matrix(run_dir: Path) -> tuple[list[Signal], np.ndarray]:
+    """A run's signals and its rows (tick by tick) from its results.parquet."""
+    schema = pq.read_schema(run_dir / "results.parquet")
+    signals = [Signal(f.name, f.metadata[b"unit"].decode()) for f in schema][2:]
+    table = pq.read_table(run_dir / "results.parquet")
+    return signals, np.column_stack([table[s.name].to_numpy() for s in signals])
+
+
+def recorded(record: dict, signals, data: np.ndarray, n_done: int, dt: float) -> dict:
+    """The metrics a MetricsRecorder computes when the loop ends after ``n_done`` of the rows."""
+    recorder = MetricsRecorder(record)
+    recorder.start(signals, dt, len(data))
+    for tick in range(n_done):
+        recorder.tick(tick, data[tick], 0, 0, 0)
+    recorder.end("completed" if n_done == len(data) else "aborted", "", n_done - 1)
+    return recorder.metrics
+
+
+@pytest.mark.parametrize("controller", ["atc2", "icr"])
+def test_the_recorder_gives_the_metrics_of_the_full_file(tmp_path, controller):
+    """Every metric of a 40 s synthetic run (phases a-d, steering oscillation, flags): the in-run
+    metrics equal compute_metrics of results.parquet exactly, also for a run that stopped after
+    3000 of its 4000 ticks (against a file of those 3000 rows)."""
+    run = write_run(tmp_path / "r", controller)
+    signals, data = matrix(run)
+    saved = mx.read_record(run)
+    full = mx.compute_metrics(run)
+    assert recorded(saved, signals, data, len(data), 0.01) == full
+    assert "steering oscillation" not in " ".join(full["skipped"])
+    writer = ResultWriter(tmp_path / "part", signals, 0.01, row_group_ticks=1000)
+    for tick in range(3000):
+        writer.append(tick, data[tick])
+    writer.close()
+    write_run_json(tmp_path / "part", saved)
+    part = recorded(saved, signals, data, 3000, 0.01)
+    assert part == mx.compute_metrics(tmp_path / "part") != full
+    assert part["segments"]["all"]["n_ticks"] == 3000
+
+
+def atc2_run(tmp_path: Path, fmu: Path, name: str, *extra: str):
+    scenario = load_scenario(NOMINAL, ATC2_SHORT + list(extra))
+    outcome = run_scenario(scenario, fmu, tmp_path / name, transport="inproc")
+    return outcome, json.loads((outcome.out_dir / "run.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def full_and_partial(tmp_path_factory, rover_plant_fmu):
+    """1 s of ATC2 on the RoverPlant: at full rate, and with every = 10 and signals = ["v_r*"]."""
+    tmp = tmp_path_factory.mktemp("runs")
+    full, full_record = atc2_run(tmp, rover_plant_fmu, "full")
+    partial, partial_record = atc2_run(tmp, rover_plant_fmu, "partial", "output.every=10",
+                                       'output.signals=["v_r*"]')
+    assert full.status == partial.status == "completed"
+    return full.out_dir, full_record, partial.out_dir, partial_record
+
+
+def test_in_run_metrics_of_a_decimated_narrow_run_equal_those_of_the_full_file(full_and_partial):
+    full_dir, full_record, partial_dir, partial_record = full_and_partial
+    from_file = mx.compute_metrics(full_dir)
+    assert full_record["metrics"] == from_file
+    assert partial_record["metrics"] == from_file
+    assert from_file["segments"]["all"]["n_ticks"] == 1000 and set(from_file["segments"]) == {"all", "a", "b"}
+    assert from_file["controller_flags"] and from_file["command_terms"]["kind"] == "atc2"
+    assert pq.read_schema(partial_dir / "results.parquet").names == ["tick", "time", "v_r[1]", "v_r[2]", "v_r[3]"]
+    assert partial_record["rows"] == 100
+
+
+def test_in_run_metrics_of_an_aborted_run_cover_the_ticks_before_the_failure(tmp_path, monkeypatch,
+                                                                             rover_plant_fmu):
+    step = FmuPlant.step
+
+    def failing_at_600(self, tick):
+        if tick == 600:
+            raise PlantError("fmi2DoStep failed at tick 600 (test)")
+        step(self, tick)
+    monkeypatch.setattr(FmuPlant, "step", failing_at_600)
+    outcome, saved = atc2_run(tmp_path, rover_plant_fmu, "aborted")
+    assert (outcome.status, outcome.last_tick) == ("aborted", 599)
+    assert saved["metrics"] == mx.compute_metrics(outcome.out_dir)
+    assert saved["metrics"]["segments"]["all"]["n_ticks"] == 600
+
+
+def test_report_of_a_decimated_run_uses_its_stored_metrics(tmp_path, capsys, full_and_partial):
+    """No window: the metrics stored in run.json, and the report builds from the decimated,
+    narrow file (figures of absent columns skipped with a note); a window: one line naming the
+    run folder and why."""
+    full_dir, _, partial_dir, partial_record = full_and_partial
+    assert mx.store_metrics(partial_dir) == partial_record["metrics"]
+    with pytest.raises(mx.MetricsError) as err:
+        mx.store_metrics(partial_dir, (0.2, 0.8))
+    assert str(err.value).startswith(f"{partial_dir}: no metrics over a window: results.parquet keeps "
+                                     "one tick in 10 (output.every = 10)")
+    code = main(["report", str(partial_dir), "--out", str(tmp_path / "w"), "--window", "0.2", "0.8"])
+    stderr = capsys.readouterr().err
+    assert code == 2 and stderr.count("\n") == 1 and str(partial_dir) in stderr
+    page = build_report([full_dir, partial_dir], tmp_path / "report").read_text()
+    assert "(failed)" not in page and "1000 (100 rows)" in page
+    assert "results.parquet lacks the command terms (output.signals)" in page
+    assert page.count("Figure 5.3: velocity tracking") == 2     # alt text and caption

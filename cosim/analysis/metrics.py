@@ -1,4 +1,11 @@
-"""Chapter 5 metrics of one run, computed from ``results.parquet`` and stored in ``run.json``.
+"""Chapter 5 metrics of one run, computed from every tick and stored in ``run.json``.
+
+``metrics_of`` computes them from a frame of the run's ticks: during the run
+(``cosim.analysis.metrics_recorder``, a loop observer that keeps the columns of
+``metric_inputs`` of every tick, so that ``output.every`` and ``output.signals``
+change nothing) or afterwards from ``results.parquet`` (``compute_metrics``, which
+``rover-cosim report`` uses for a window; a file that lacks ticks or signals
+cannot give them, ``run_metrics`` then answers with the metrics stored in the run).
 
 The run is split into the phases of its scenario: phase ``a`` starts at the
 first step of the raw trajectory, ``b`` at the second and so on (Figure 5.2b:
@@ -107,6 +114,22 @@ def read_record(run_dir: Path) -> dict:
     """The run's ``run.json``; empty if there is none (metrics then treat the run as one phase)."""
     path = Path(run_dir) / "run.json"
     return json.loads(path.read_text()) if path.exists() else {}
+
+
+class MetricsError(ValueError):
+    """The metrics asked for cannot be had from a run; one line naming the run folder and why."""
+
+
+def partial_results(record: dict) -> str | None:
+    """Why the run's ``results.parquet`` lacks ticks or signals the metrics read
+    (``output.every`` > 1, ``output.signals`` without ``*``); None if it has them all."""
+    output = record.get("scenario", {}).get("output", {})
+    every, patterns = output.get("every", 1), output.get("signals", ["*"])
+    if every > 1:
+        return f"results.parquet keeps one tick in {every} (output.every = {every})"
+    if "*" not in patterns:
+        return f"results.parquet keeps some signals only (output.signals = {patterns})"
+    return None
 
 
 def read_frame(run_dir: Path, columns: Iterable[str] | None = None) -> pd.DataFrame:
@@ -453,16 +476,41 @@ def metric_columns() -> list[str]:
     return cols
 
 
+FLAG_COLUMNS = {"optimizer_failed_ticks": ("diag.atc2.optimizer_failed", lambda v: v > 0),
+                "rank_deficient_ticks": ("diag.atc2.rank", lambda v: v < 3),
+                "lifted_wheel_ticks": ("diag.atc2.F_N_est.", lambda v: v < 1.0)}
+"""Ticks at which ATC2 ran degraded (4.47 failed and the last good rho was kept; G_a lost
+rank; a normal force estimate below 1 N, a wheel about to lift); a prefix ending in a dot
+stands for the columns that start with it."""
+
+
+def _flag_columns(names: Iterable[str], prefix: str) -> list[str]:
+    return [n for n in names if n == prefix or (prefix.endswith(".") and n.startswith(prefix))]
+
+
+def metric_inputs(names: Sequence[str]) -> list[str]:
+    """The columns among ``names`` that the metrics read (``metric_columns``, then the
+    flags' ``FLAG_COLUMNS``), each once, in that order."""
+    present = set(names)
+    flags = [c for prefix, _ in FLAG_COLUMNS.values() for c in _flag_columns(names, prefix)]
+    return [c for c in dict.fromkeys(metric_columns() + flags) if c in present]
+
+
 def compute_metrics(run_dir: Path, window: tuple[float, float] | None = None) -> dict:
-    """The metrics of the run in ``run_dir`` (see the module docstring).
+    """The metrics of the run in ``run_dir`` from its ``results.parquet`` (``metrics_of``)."""
+    names = pq.read_schema(Path(run_dir) / "results.parquet").names
+    return metrics_of(read_frame(run_dir, metric_inputs(names)), read_record(run_dir), window)
+
+
+def metrics_of(frame: pd.DataFrame, record: dict, window: tuple[float, float] | None = None) -> dict:
+    """The metrics (see the module docstring) of the ticks in ``frame`` (``time`` in s and
+    the columns of ``metric_inputs``, a row per tick) of the run ``record`` describes.
 
     ``{"segments": {label: {metric: value}}, "phases": {label: {t_start, t_end, v_x,
     v_y, w_z}}, "end": {...}, "window": [t0, t1] | None, "units": {metric: unit},
     "skipped": [...], "controller": name, "command_terms": {kind, terms, channels,
-    units} | None}``. Per-wheel values are lists, wheel 1 first.
+    units} | None, "controller_flags": {...}}``. Per-wheel values are lists, wheel 1 first.
     """
-    record = read_record(run_dir)
-    frame = read_frame(run_dir, metric_columns())
     time = frame["time"].to_numpy()
     dt = step_size(record, time)
     ticks = _PerTick(frame, record, dt)
@@ -478,29 +526,20 @@ def compute_metrics(run_dir: Path, window: tuple[float, float] | None = None) ->
         "phases": phases(record, t_end),
         "segments": out_segments,
         "end": _end_metrics(ticks.delta, time),
-        "controller_flags": controller_flags(run_dir),
+        "controller_flags": controller_flags(frame),
         "units": UNITS,
         "skipped": ticks.skipped,
     })
 
 
-FLAG_COLUMNS = {"optimizer_failed_ticks": ("diag.atc2.optimizer_failed", lambda v: v > 0),
-                "rank_deficient_ticks": ("diag.atc2.rank", lambda v: v < 3),
-                "lifted_wheel_ticks": ("diag.atc2.F_N_est.", lambda v: v < 1.0)}
-"""Ticks at which ATC2 ran degraded (4.47 failed and the last good rho was kept; G_a lost
-rank; a normal force estimate below 1 N, a wheel about to lift)."""
-
-
-def controller_flags(run_dir: Path) -> dict[str, int]:
-    """Counts of the ticks of ``FLAG_COLUMNS`` (columns absent for a controller: left out)."""
-    import pyarrow.parquet as pq
-    names = pq.read_schema(Path(run_dir) / "results.parquet").names
+def controller_flags(frame: pd.DataFrame) -> dict[str, int]:
+    """Counts of the ticks of ``FLAG_COLUMNS`` in ``frame`` (columns absent for a
+    controller: left out)."""
     out = {}
     for key, (prefix, bad) in FLAG_COLUMNS.items():
-        columns = [n for n in names if n == prefix or (prefix.endswith(".") and n.startswith(prefix))]
+        columns = _flag_columns(frame.columns, prefix)
         if columns:
-            values = read_frame(run_dir, columns)[columns].to_numpy()
-            out[key] = int(np.any(bad(values), axis=1).sum())
+            out[key] = int(np.any(bad(frame[columns].to_numpy()), axis=1).sum())
     return out
 
 
@@ -533,9 +572,25 @@ def _json_safe(value):
     return value
 
 
+def run_metrics(run_dir: Path, window: tuple[float, float] | None = None) -> dict:
+    """The run's metrics: computed from ``results.parquet`` if it has every tick and signal,
+    else those the run stored in ``run.json`` (computed during the run from every tick;
+    ``MetricsError`` if a ``window`` is asked or the run stored none)."""
+    record = read_record(run_dir)
+    partial = partial_results(record)
+    if partial is None:
+        return compute_metrics(run_dir, window)
+    if window is not None:
+        raise MetricsError(f"{run_dir}: no metrics over a window: {partial}, and the metrics "
+                           "need every tick (without a window: those stored in run.json)")
+    if not record.get("metrics"):
+        raise MetricsError(f"{run_dir}: run.json holds no metrics, and {partial}")
+    return record["metrics"]
+
+
 def store_metrics(run_dir: Path, window: tuple[float, float] | None = None) -> dict:
-    """Compute the metrics and write them into ``run_dir/run.json`` under ``metrics``."""
-    metrics = compute_metrics(run_dir, window)
+    """``run_metrics``, written into ``run_dir/run.json`` under ``metrics``."""
+    metrics = run_metrics(run_dir, window)
     record = read_record(run_dir)
     record["metrics"] = metrics
     write_run_json(run_dir, record)

@@ -15,6 +15,10 @@ traction usage (5.6) per wheel; 5.7/5.12 drive and steering torques desired
 and actual with the rate-dependent limits of Table 5.3; 5.8 the null-space
 DoFs rho (ATC2); 5.9/5.11 wheel states. Time plots mark the phases a, b, c, d
 of Figure 5.2b; a ``zoom`` window limits them (and is the metrics window).
+A run whose ``results.parquet`` keeps one tick in N or some signals
+(``output.every``, ``output.signals``) shows the metrics stored in its
+``run.json`` (none over a window) and plots what the file keeps; a figure whose
+columns it lacks is skipped with a note.
 """
 
 from __future__ import annotations
@@ -92,7 +96,9 @@ def load_runs(run_dirs: Sequence[Path], window: tuple[float, float] | None) -> l
             problem = "no results.parquet"
         else:
             try:
-                metrics = mx.compute_metrics(run_dir, window)
+                metrics = mx.run_metrics(run_dir, window)
+            except mx.MetricsError as err:
+                problem = str(err)
             except Exception as err:   # an unreadable run is reported, the others still are
                 problem = f"results.parquet not readable: {type(err).__name__}: {err}"
             else:
@@ -316,15 +322,19 @@ def fig_command_terms(ctx: Context) -> Section:
         if not info:
             s.notes.append(f"{run.label}: no rover-level command diagnostics (diag.atc2.* / diag.icr.*)")
             continue
-        s.images.append((f"Figure 5.4: {run.label}", png(_terms_figure(ctx, run, info))))
+        prefix = mx.COMMAND_TERMS[info["kind"]][0]
+        cols = [f"{prefix}.{t}.{c}" for t in info["terms"] for c in info["channels"]]
+        f = run.frame(cols + [m for _, m, _, _ in mx.CHANNELS], ctx.zoom)
+        if not mx.has(f, cols):
+            s.notes.append(f"{run.label}: results.parquet lacks the command terms (output.signals)")
+            continue
+        s.images.append((f"Figure 5.4: {run.label}", png(_terms_figure(ctx, run, info, f))))
     return s
 
 
-def _terms_figure(ctx: Context, run: RunView, info: dict) -> Figure:
+def _terms_figure(ctx: Context, run: RunView, info: dict, f: pd.DataFrame) -> Figure:
     prefix = mx.COMMAND_TERMS[info["kind"]][0]
-    cols = [f"{prefix}.{t}.{c}" for t in info["terms"] for c in info["channels"]]
     measured = [m for _, m, _, _ in mx.CHANNELS]
-    f = run.frame(cols + measured, ctx.zoom)
     fig, axes = new_figure(3, 1, 11, 8.5, sharex=True)
     for ax, channel, meas in zip(axes[:, 0], info["channels"], measured):
         total = sum(f[f"{prefix}.{t}.{channel}"] for t in info["terms"])
@@ -743,10 +753,16 @@ def _runs_table(runs: list[RunView]) -> str:
             f"<td>{_esc(describe_faults(sc.get('faults', [])))}</td>"
             f"<td>{_esc(r.record.get('status', ''))} {_esc(r.record.get('reason', ''))}</td>"
             f"<td class='num'>{_esc(sc.get('duration', ''))}</td>"
-            f"<td class='num'>{_esc(r.record.get('rows', ''))}</td>"
+            f"<td class='num'>{_esc(_ticks(r.record))}</td>"
             f"<td class='note'>{_esc(r.problem)}</td></tr>")
     return ("<table><tr><th>run</th><th>directory</th><th>scenario</th><th>controller (params)</th>"
             "<th>actuator faults</th><th>status</th><th>duration (s)</th><th>ticks</th><th></th></tr>" + "".join(rows) + "</table>")
+
+
+def _ticks(record: dict) -> str:
+    """The ticks a run completed, and the rows its results.parquet keeps if fewer."""
+    ticks, rows = record.get("last_tick", -1) + 1, record.get("rows", "")
+    return str(rows) if rows in ("", ticks) else f"{ticks} ({rows} rows)"
 
 
 def _headline_table(runs: list[RunView]) -> str:

@@ -103,7 +103,7 @@ def _params(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from ..analysis.metrics import read_record, store_metrics
+    from ..analysis.metrics import MetricsError, read_record, store_metrics
     from ..analysis.report import build_report, format_headline, run_label
     missing = [d for d in args.runs if not (Path(d) / "results.parquet").exists()]
     if missing:
@@ -111,7 +111,11 @@ def _report(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     window = tuple(args.window) if args.window else None
-    metrics = {run_label(read_record(d)): store_metrics(d, window) for d in args.runs}
+    try:
+        metrics = {run_label(read_record(d)): store_metrics(d, window) for d in args.runs}
+    except MetricsError as err:
+        print(f"rover-cosim: error: {err}", file=sys.stderr)
+        return 2
     path = build_report(list(args.runs), Path(args.out), zoom=window)
     print(format_headline(metrics))
     print(f"report: {path}")

@@ -7,9 +7,11 @@ the controller session (after the controller's one-time preparation,
 that neither the controller's start-up nor its handshake timeout includes
 it), and runs the lockstep loop (``cosim.core.lockstep``)
 with its observers: the result writer (the ticks and signals of ``[output]``),
-the tick timer, with ``--realtime`` the pacer and on a terminal the progress
-line. ``run.json`` records the set-up before the loop and the outcome after it;
-a run that fails part-way keeps every completed tick and records why.
+the metrics recorder (every tick, ``cosim.analysis.metrics_recorder``), the
+tick timer, with ``--realtime`` the pacer and on a terminal the progress line.
+``run.json`` records the set-up before the loop and the outcome and the
+metrics after it; a run that fails part-way keeps every completed tick, its
+metrics over them, and records why.
 """
 
 from __future__ import annotations
@@ -64,12 +66,14 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     matches no signal of the run (``run.json`` then says so); every later failure
     ends the run with status ``aborted``, its reason and the last completed tick.
     """
+    from ..analysis.metrics_recorder import MetricsRecorder   # pandas, scipy: not at import time
     transport = transport or scenario.bus.transport
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     record = {"scenario": scenario.model_dump(mode="json"), "scenario_file": scenario_file,
               "transport": transport, "status": "running", "reason": "", "last_tick": -1,
               "ticks_planned": scenario.n_ticks, "metrics": {}}
+    metrics = MetricsRecorder(record)
     resources = plant_resources(scenario)
     parameters = start_parameters(scenario, fmu_path, resources)
     record["plant_parameters"] = parameters
@@ -101,7 +105,7 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         timer = TickTimer()
         pacer = RealtimePacer(timer) if realtime else None
         try:
-            status, reason, last_tick = loop.run(_in_order(pacer, recorder, timer,
+            status, reason, last_tick = loop.run(_in_order(pacer, recorder, metrics, timer,
                                                            ProgressLine(timer) if progress else None))
         except OutputSignalsError as err:
             refused = ScenarioError(f"{scenario_file}: {err}" if scenario_file else str(err))
@@ -114,6 +118,7 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
     if soil_nodes:
         record["soil_nodes"] = soil_nodes
     record.update(status=status, reason=reason, last_tick=last_tick, rows=recorder.rows,
+                  metrics=metrics.metrics,
                   timing=timer.summary() | {"overruns": pacer.overruns if pacer else 0})
     write_run_json(out_dir, record)
     exit_code = 0 if status == "completed" else 130 if reason == "interrupted" else 1
@@ -147,12 +152,13 @@ def write_soil_surface(plant: FmuPlant, out_dir: Path) -> int:
     return len(soil["x"])
 
 
-def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, timer: TickTimer,
-              progress: ProgressLine | None) -> tuple[LoopObserver, ...]:
+def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, metrics: LoopObserver,
+              timer: TickTimer, progress: ProgressLine | None) -> tuple[LoopObserver, ...]:
     """The run's observers in the order they are notified: the pacer's sleep ends a tick
-    before its row is written (an interrupted sleep leaves no row of a tick not completed),
-    the timer notes the tick's end after both, the progress line reads the timer."""
-    return tuple(o for o in (pacer, recorder, timer, progress) if o is not None)
+    before its row is written and its metric values kept (an interrupted sleep leaves no row
+    of a tick not completed), the timer notes the tick's end after those, the progress line
+    reads the timer."""
+    return tuple(o for o in (pacer, recorder, metrics, timer, progress) if o is not None)
 
 
 def plant_resources(scenario: Scenario) -> dict[str, bytes]:
