@@ -122,7 +122,7 @@ def _params(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from ..analysis.metrics import read_record, store_metrics
+    from ..analysis.metrics import MetricsError, read_record, store_metrics
     from ..analysis.report import build_report, format_headline, run_label
     if len(args.runs) == 1 and (args.runs[0] / "sweep.json").exists():
         return _sweep_report(args.runs[0], Path(args.out))
@@ -132,7 +132,11 @@ def _report(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     window = tuple(args.window) if args.window else None
-    metrics = {run_label(read_record(d)): store_metrics(d, window) for d in args.runs}
+    try:
+        metrics = {run_label(read_record(d)): store_metrics(d, window) for d in args.runs}
+    except MetricsError as err:
+        print(f"rover-cosim: error: {err}", file=sys.stderr)
+        return 2
     path = build_report(list(args.runs), Path(args.out), zoom=window)
     print(format_headline(metrics))
     print(f"report: {path}")
