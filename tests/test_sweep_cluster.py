@@ -52,6 +52,7 @@ def cluster():
 
 def test_four_runs_on_two_workers_equal_the_same_runs_made_one_by_one(tmp_path):
     sweep = load_sweep(_sweep_file(tmp_path, "uneven.toml", """
+traces = true
 [set]
 duration = 1.0
 [[controllers]]
@@ -76,6 +77,7 @@ values = [0.5, 1.0]
         swept = tmp_path / "out" / "runs" / row.run
         assert _tables_equal(swept / "results.parquet", single / "results.parquet")
         stored = json.loads((swept / "run.json").read_text())["metrics"]
+        assert stored == json.loads((single / "run.json").read_text())["metrics"]
         assert stored == json.loads(json.dumps(compute_metrics(single)))
         assert row["all.v_x.err_rms"] == stored["segments"]["all"]["v_x.err_rms"]
 
@@ -112,8 +114,10 @@ values = [0.30, 0.35, 0.40, 0.45]
     rows = pd.read_parquet(tmp_path / "out" / "sweep.parquet")
     assert outcome.exit_code == 0 and len(rows) == 4 and set(rows.status) == {"completed"}
     assert (rows.last_tick == 7999).all()
-    for run in rows.run:
-        assert pq.read_metadata(tmp_path / "out" / "runs" / run / "results.parquet").num_rows == 8000
+    for run in rows.run:          # no traces asked: tick and time at 1 Hz
+        results = pq.read_table(tmp_path / "out" / "runs" / run / "results.parquet")
+        assert results.column_names == ["tick", "time"]
+        assert results["tick"].to_pylist() == list(range(0, 8000, 1000))
 
 
 def test_an_aborted_run_is_a_row_with_its_reason_and_a_rerun_skips_the_completed(tmp_path, cluster):

@@ -128,3 +128,15 @@ def test_a_missing_base_scenario_names_the_sweep_file(tmp_path):
     path.write_text('name = "t"\nscenario = "nowhere.toml"\n')
     with pytest.raises(ScenarioError, match=f"^{path}: scenario: 'nowhere.toml': no such file"):
         load_sweep(path)
+
+
+def test_the_showcase_sweep_is_five_roughness_steps_by_five_seeds_by_three_controllers():
+    sweep = load_sweep(REPO / "scenarios" / "sweeps" / "roughness.toml")
+    assert len(sweep.runs) == 75
+    assert sorted({r.values["plant.parameters.uneven_scale"] for r in sweep.runs}) == [0.0, 0.25, 0.5, 0.75, 1.0]
+    assert sorted({r.values["seed"] for r in sweep.runs}) == [1, 2, 3, 4, 5]
+    assert [r.controller for r in sweep.runs[::25]] == ["atc2", "atc2-rho0", "icr"]
+    top = sweep.runs[24].scenario
+    assert top.plant.parameters["uneven_scale"] == 1.0 and top.plant.parameters["terrain"] == 2
+    assert (top.output.every, top.output.signals) == (100, ["*"])
+    assert sweep.runs[25].scenario.controller.params == {"optimize": False, "compiled": True}

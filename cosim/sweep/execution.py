@@ -89,22 +89,29 @@ def _pending(sweep: Sweep, out_dir: Path, summary: SweepSummary) -> list[RunTask
 
 
 def _execute(client, tasks: list[RunTask], summary: SweepSummary, bar) -> None:
-    """Submit every task, collect the rows as runs end; on an interrupt cancel the rest."""
+    """Submit every task, collect the rows as runs end; on an interrupt cancel the rest.
+
+    A future is released as soon as its row is taken: a worker that dies later then holds
+    no result the scheduler would run again (into a run folder already complete)."""
     from distributed import as_completed
-    futures = {client.submit(run_task, task, key=f"run-{task.run.folder}", pure=False): task
-               for task in tasks}
-    finished = as_completed(futures)
+    pending = {}
+    for task in tasks:
+        future = client.submit(run_task, task, key=f"run-{task.run.folder}", pure=False)
+        pending[future.key] = (future, task)
+    finished = as_completed([future for future, _ in pending.values()])
     try:
         while not finished.is_empty():
             ready = finished.next_batch(block=False) if finished.has_ready() else []
             for future in ready:
-                summary.add(_row(future, futures[future]))
+                _, task = pending.pop(future.key)
+                summary.add(_row(future, task))
+                future.release()
                 bar.update(1)
             _show(bar, summary, client)
             if not ready:
                 time.sleep(POLL_S)
     except KeyboardInterrupt:
-        client.cancel(list(futures))
+        client.cancel([future for future, _ in pending.values()])
         raise
 
 

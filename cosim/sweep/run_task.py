@@ -10,8 +10,7 @@ has the run's key; ``rerun`` of a sweep then skips it.
 
 A row: ``run`` (folder), ``key``, ``controller``, the swept fields, ``status``
 (``completed``, ``aborted`` or ``failed``), ``reason``, ``reused``,
-``wall_s`` (s, the run's wall time with its metrics, also kept in ``run.json``
-under ``sweep``), ``rtf`` (simulated over wall time of the loop) and every metric of ``run.json`` flattened: ``SEGMENT.METRIC``, a
+``wall_s`` (s, the run's wall time, also kept in ``run.json`` under ``sweep``), ``rtf`` (simulated over wall time of the loop) and every metric of ``run.json`` flattened: ``SEGMENT.METRIC``, a
 per-wheel metric as ``SEGMENT.METRIC[i]`` (i = 1..6), ``end.*`` and
 ``controller_flags.*``.
 """
@@ -24,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..analysis.metrics import read_record, store_metrics
+from ..analysis.metrics import read_record
 from ..core.orchestrator import run_scenario
 from ..core.results import write_run_json
 from .sweep_file import SweepRun, scenario_key
@@ -48,8 +47,6 @@ def run_task(task: RunTask) -> dict[str, Any]:
     except Exception as err:    # the run could not start; the sweep records why and goes on
         status, reason = "failed", " ".join(f"{type(err).__name__}: {err}".split())
     record = read_record(task.out_dir)
-    if status != "failed" and record.get("rows") and not record.get("metrics"):
-        record["metrics"] = store_metrics(task.out_dir)
     wall_s = time.perf_counter() - started
     if record:
         write_run_json(task.out_dir, record | {"sweep": {"key": task.run.key, "wall_s": wall_s}})

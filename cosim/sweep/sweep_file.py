@@ -4,6 +4,7 @@
 
     name = "roughness"
     scenario = "../uneven.toml"          # relative to the sweep file
+    traces = false                       # default: results.parquet without signals (see below)
     [set]                                # every run: scenario fields (tables as in a scenario)
     duration = 60.0
     [[controllers]]                      # each run once per controller
@@ -21,6 +22,13 @@ runs: a problem is one line ``SWEEP_FILE: field: value: what is wrong``
 (``ScenarioError``, exit 2), for the sweep's own fields, for an axis value, a
 controller entry, or a plant parameter that the plant FMU does not have.
 Without ``[[controllers]]`` the base scenario's controller runs.
+
+Every run keeps its metrics (``run.json``, computed on every tick during the
+run). Its traces only where asked: with ``traces = false`` (the default) a run's
+``results.parquet`` keeps ``tick`` and ``time`` once per second of simulated time
+and no signal (``NO_TRACES``, under what ``[set]`` gives); ``traces = true`` keeps
+the base scenario's ``[output]``, which ``[set]`` may change (e.g. ``output.every
+= 100``: 10 Hz at dt = 1 ms).
 """
 
 from __future__ import annotations
@@ -37,6 +45,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ..core.scenario import Scenario, ScenarioError, load_scenario
 from .axes import Axis, AxisLengthError, combinations
+
+
+NO_TRACES = [(("output", "signals"), []), (("output", "every"), 1000)]
+"""The output of a run of a sweep without traces: tick and time at 1 Hz (dt = 1 ms)."""
 
 
 class _Strict(BaseModel):
@@ -57,6 +69,7 @@ class SweepFile(_Strict):
     name: str = Field(min_length=1)
     description: str = ""
     scenario: str = Field(description="base scenario file, relative to the sweep file")
+    traces: bool = Field(False, description="keep the runs' signal traces in results.parquet")
     set: dict[str, Any] = Field(default_factory=dict, description="scenario fields of every run")
     controllers: list[ControllerEntry] = Field(default_factory=list)
     axes: list[Axis] = Field(default_factory=list)
@@ -125,7 +138,7 @@ def load_sweep(path: Path) -> Sweep:
     if not scenario_file.is_file():
         raise ScenarioError(f"{path}: scenario: {spec.scenario!r}: no such file "
                             f"(relative to the sweep file: {scenario_file})")
-    common = list(_leaves(spec.set))
+    common = ([] if spec.traces else NO_TRACES) + _leaves(spec.set)
     _resolve(path, "set", scenario_file, None, common)
     try:
         points = combinations(spec.axes)
