@@ -78,7 +78,8 @@ values = [1, 2, 3]
     assert len(sweep.runs) == 2 * 2 * 3
     run = sweep.runs[-1]
     assert (run.controller, run.values) == ("atc2-rho0", {"plant.parameters.uneven_scale": 0.5, "seed": 3})
-    expected = load_scenario(UNEVEN, ["duration=2.0", "controller.params.optimize=false",
+    expected = load_scenario(UNEVEN, ["output.signals=[]", "output.every=1000",     # no traces asked
+                                      "duration=2.0", "controller.params.optimize=false",
                                       "plant.parameters.uneven_scale=0.5", "seed=3"], controller="atc2")
     assert run.scenario == expected and run.key == scenario_key(expected)
     assert len({r.key for r in sweep.runs}) == len(sweep.runs)
