@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 INSTALLED := $(VENV)/.installed
 
-.PHONY: demo test test-fast lint bench fmus clean
+.PHONY: demo test test-fast lint bench fmus clean browser
 
 $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,7 +21,16 @@ fmus: $(INSTALLED)
 demo: fmus
 	$(BIN)/rover-cosim demo --out results/demo
 
-test: fmus
+# the browser of the report tests: Debian's chromium and chromium-driver, installed when
+# running as root (apt-get); otherwise those tests are skipped
+browser:
+	@if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; \
+	  else echo "make: no chromium/chromedriver and not root: the browser tests will be skipped"; fi; \
+	fi
+
+test: fmus browser
 	$(BIN)/python -m pytest
 
 lint: $(INSTALLED)
@@ -45,6 +54,7 @@ bench: fmus
 	$(BIN)/python benchmarks/bench_scm.py
 	$(BIN)/python benchmarks/bench_scm_plant.py
 	$(BIN)/python benchmarks/bench_constrained_allocation.py
+	$(BIN)/python benchmarks/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) fmus/build

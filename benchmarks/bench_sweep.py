@@ -7,7 +7,8 @@ worker executes) one after another in this process. On the cluster:
 ``run_sweep`` with 2 workers, its wall time from the cluster's start to the
 last row (the start and the scheduling included). Both in this one run, the
 series first; the rows of both must have the same metrics. The bar of the
-issue: throughput ratio >= 1.6 on a 2-core machine.
+issue: throughput ratio >= 1.6 on a 2-core machine; it needs both cores free (the
+1-minute load average at the end is printed beside it).
 
 Usage: ``python benchmarks/bench_sweep.py [--runs-seconds S] [--workers N]``
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -65,6 +67,7 @@ def main() -> None:
         sweep_s = time.perf_counter() - start
         import pandas as pd
         cluster_rows = pd.read_parquet(Path(tmp) / "cluster" / "sweep.parquet")
+    load = os.getloadavg()[0]
     same = all(row["all.v_x.err_rms"] == cluster_rows.loc[k, "all.v_x.err_rms"]
                for k, row in enumerate(series_rows))
     print(f"{len(tasks)} runs of {args.run_seconds:g} s: in series {series_s:.1f} s, on "
@@ -72,7 +75,8 @@ def main() -> None:
     print(json.dumps({"runs": len(tasks), "run_duration_s": args.run_seconds, "workers": args.workers,
                       "series_s": round(series_s, 2), "sweep_s": round(sweep_s, 2),
                       "throughput_ratio": round(series_s / sweep_s, 3), "bar_ratio": 1.6,
-                      "completed": outcome.counts["completed"], "metrics_equal": same}))
+                      "completed": outcome.counts["completed"], "metrics_equal": same,
+                      "load_1min_at_end": round(load, 2)}))
 
 
 if __name__ == "__main__":
