@@ -8,7 +8,7 @@ that neither the controller's start-up nor its handshake timeout includes
 it), and runs the lockstep loop (``cosim.core.lockstep``)
 with its observers: the result writer (the ticks and signals of ``[output]``),
 the metrics recorder (every tick, ``cosim.analysis.metrics_recorder``), the
-tick timer, with ``--realtime`` the pacer and on a terminal the progress line.
+tick timer, with ``--realtime`` the pacer and on a terminal the progress bar.
 ``run.json`` records the set-up before the loop and the outcome and the
 metrics after it; a run that fails part-way keeps every completed tick, its
 metrics over them, and records why.
@@ -33,7 +33,7 @@ from .observer import LoopObserver
 from .output_selection import OutputSignalsError
 from .plant import FmuPlant, PlantParameterError
 from .plant_profile import plant_profile
-from .progress import ProgressLine
+from .progress import ProgressBar
 from .provenance import provenance
 from .realtime import RealtimePacer
 from .results import ResultRecorder, write_run_json
@@ -106,7 +106,7 @@ def run_scenario(scenario: Scenario, fmu_path: Path, out_dir: Path, *, transport
         pacer = RealtimePacer(timer) if realtime else None
         try:
             status, reason, last_tick = loop.run(_in_order(pacer, recorder, metrics, timer,
-                                                           ProgressLine(timer) if progress else None))
+                                                           ProgressBar(timer) if progress else None))
         except OutputSignalsError as err:
             refused = ScenarioError(f"{scenario_file}: {err}" if scenario_file else str(err))
             record.update(status="aborted", reason=str(refused))
@@ -153,10 +153,10 @@ def write_soil_surface(plant: FmuPlant, out_dir: Path) -> int:
 
 
 def _in_order(pacer: RealtimePacer | None, recorder: ResultRecorder, metrics: LoopObserver,
-              timer: TickTimer, progress: ProgressLine | None) -> tuple[LoopObserver, ...]:
+              timer: TickTimer, progress: ProgressBar | None) -> tuple[LoopObserver, ...]:
     """The run's observers in the order they are notified: the pacer's sleep ends a tick
     before its row is written and its metric values kept (an interrupted sleep leaves no row
-    of a tick not completed), the timer notes the tick's end after those, the progress line
+    of a tick not completed), the timer notes the tick's end after those, the progress bar
     reads the timer."""
     return tuple(o for o in (pacer, recorder, metrics, timer, progress) if o is not None)
 
