@@ -141,3 +141,15 @@ def test_the_showcase_sweep_is_five_roughness_steps_by_five_seeds_by_three_contr
     assert top.plant.parameters["uneven_scale"] == 1.0 and top.plant.parameters["terrain"] == 2
     assert (top.output.every, top.output.signals) == (100, ["*"])
     assert sweep.runs[25].scenario.controller.params == {"optimize": False, "compiled": True}
+
+
+@pytest.mark.slow          # dask gives up on the address after 10 s
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
+    path = _sweep(tmp_path, '[set]\nduration = 0.01\n')
+    result = subprocess.run([str(CLI), "sweep", str(path), "--scheduler", "tcp://127.0.0.1:9",
+                             "--out", str(tmp_path / "out")], cwd=REPO, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip().splitlines() == [
+        "rover-cosim: error: --scheduler tcp://127.0.0.1:9: cannot connect: Timed out trying to "
+        "connect to tcp://127.0.0.1:9 after 10 s"]

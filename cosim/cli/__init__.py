@@ -62,6 +62,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> int:
     from ..sweep import load_sweep, run_sweep
+    from ..sweep.execution import SchedulerUnreachable
     if args.workers is not None and args.workers < 1:
         print(f"rover-cosim: error: --workers {args.workers}: needs at least 1", file=sys.stderr)
         return 2
@@ -69,8 +70,12 @@ def _sweep(args: argparse.Namespace) -> int:
     out = Path(args.out or Path("results") / "sweeps" / sweep.spec.name)
     print(f"{sweep.spec.name}: {len(sweep.runs)} runs ({', '.join(sweep.fields) or 'no axes'} "
           f"x {len({r.controller for r in sweep.runs})} controller(s)) into {out}", flush=True)
-    outcome = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
-                        progress=sys.stderr.isatty())
+    try:
+        outcome = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers,
+                            progress=sys.stderr.isatty())
+    except SchedulerUnreachable as err:
+        print(f"rover-cosim: error: {err}", file=sys.stderr)
+        return 2
     c = outcome.counts
     print(f"{sweep.spec.name}: {c['completed']} completed ({c['reused']} from before), "
           f"{c['aborted']} aborted, {c['failed']} failed of {c['runs']}"

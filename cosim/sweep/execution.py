@@ -35,7 +35,12 @@ from .summary import SweepSummary
 from .sweep_file import Sweep
 
 POLL_S = 0.5             # s, between two updates of the progress bar while no run ends
+CONNECT_TIMEOUT_S = 10   # s, to reach an existing scheduler
 RUNS_DIR = "runs"
+
+
+class SchedulerUnreachable(RuntimeError):
+    """``--scheduler`` names no scheduler that answers (one line: the address and why)."""
 
 
 @dataclasses.dataclass
@@ -139,7 +144,12 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, d
     single-threaded worker processes (default: one per core); and the cluster's description."""
     from distributed import Client, LocalCluster
     if scheduler is not None:
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise SchedulerUnreachable(f"--scheduler {scheduler}: cannot connect: "
+                                       f"{' '.join(str(err).split()) or type(err).__name__}") from None
+        with client:
             yield client, _described(client, "external")
         return
     n = workers or os.cpu_count() or 1
