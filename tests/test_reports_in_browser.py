@@ -23,7 +23,7 @@ from cosim.analysis.report import build_report
 from cosim.analysis.sweep_report import build_sweep_report
 from support.synthetic_sweeps import sweep_rows, write_sweep_dir
 
-pytestmark = pytest.mark.fmu
+pytestmark = [pytest.mark.fmu, pytest.mark.slow]     # a rover run and three reports: ~1.5 min
 
 REPO = Path(__file__).parents[1]
 CLI = Path(sys.executable).with_name("rover-cosim")
