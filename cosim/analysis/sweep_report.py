@@ -2,8 +2,8 @@
 
 ``build_sweep_report(sweep_dir, out_dir)`` reads ``sweep.json`` and
 ``sweep.parquet`` (``cosim.sweep.summary``) and writes ``out_dir/index.html``
-from the template ``templates/sweep_report.html.j2`` (Jinja2; PNG figures
-embedded as base64, no scripts):
+from the template ``templates/sweep_report.html.j2`` (Jinja2, extending
+``templates/base.html.j2``; PNG figures embedded as base64, no scripts):
 
 * per numeric swept field, the headline metrics (``METRICS``, whole run) against
   the field's value, one colour per controller: the line is the median over the
@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .report import CSS, PALETTE, build_report, new_figure, png
+from .html_templates import render
+from .report import PALETTE, build_report, new_figure, png
 
 RUNS_DIR = "runs"
 
@@ -67,10 +68,10 @@ def build_sweep_report(sweep_dir: Path, out_dir: Path, rank: str = RANK, worst: 
     if not figures:
         figures = [_boxes(rows, controllers)]
     counts = dict(record["counts"]) | {"missing": record["counts"]["runs"] - len(rows)}
-    page = _template().render(
-        name=record["name"], description=record["sweep"].get("description", ""),
+    page = render(
+        "sweep_report.html.j2", name=record["name"], description=record["sweep"].get("description", ""),
         scenario_file=record["scenario_file"], fields=fields, controllers=controllers,
-        counts=counts, cluster=record["cluster"], wall_s=record["wall_s"], css=CSS,
+        counts=counts, cluster=record["cluster"], wall_s=record["wall_s"],
         figures=figures, rank=metric, metrics=METRICS,
         worst=_worst(rows, fields, metric, worst, sweep_dir, out_dir),
         failures=[_cells(r, fields) | {"status": r["status"], "reason": r["reason"]}
@@ -78,13 +79,6 @@ def build_sweep_report(sweep_dir: Path, out_dir: Path, rank: str = RANK, worst: 
     path = out_dir / "index.html"
     path.write_text(page, encoding="utf-8")
     return path
-
-
-def _template():
-    from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
-    env = Environment(loader=PackageLoader("cosim.analysis", "templates"),
-                      autoescape=select_autoescape(["j2", "html"]), undefined=StrictUndefined)
-    return env.get_template("sweep_report.html.j2")
 
 
 def _by_column(column: str) -> SweepMetric:
