@@ -8,6 +8,12 @@ with a column per run beside what the dissertation reports
 (``docs/scenarios.md``). ``format_headline`` prints the same
 headline table for a terminal.
 
+The page is rendered from the Jinja2 template ``templates/run_report.html.j2``
+(extending ``templates/base.html.j2``, through ``cosim.analysis.html_templates.render``);
+this module gives it plain data: the runs' rows (``run_rows``), the headline table
+(``headline_rows``), the metrics left out (``skipped_metrics``), every segment's
+metrics (``segment_tables``) and the figures (``Section``).
+
 Figures (numbers as in the dissertation): 5.2a path over the terrain; 5.3
 velocity tracking; 5.4 rover-level command terms, (5.5) for ATC2 and (5.4)
 for ICR; 5.5 wheel forces least squares, optimized and achieved (ATC2); 5.6
@@ -25,7 +31,6 @@ from __future__ import annotations
 
 import base64
 import dataclasses
-import html
 import io
 from pathlib import Path
 from typing import Callable, Sequence
@@ -37,6 +42,7 @@ from matplotlib.transforms import blended_transform_factory
 
 from ..core.orchestrator import SOIL_FILE
 from . import metrics as mx
+from .html_templates import render
 
 PALETTE = ("tab:red", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:pink",
            "tab:olive", "tab:gray")
@@ -195,6 +201,11 @@ class Section:
     images: list[tuple[str, str]] = dataclasses.field(default_factory=list)
     notes: list[str] = dataclasses.field(default_factory=list)
     optional: bool = False    # left out of the page when no run has its data
+
+    @property
+    def anchor(self) -> str:
+        """The section's id on the page: ``fig-5-7`` for figure ``5.7, 5.12``."""
+        return "fig-" + self.number.split(",")[0].replace(".", "-")
 
 
 class Context:
@@ -710,26 +721,7 @@ def format_headline(metrics_by_run: dict[str, dict]) -> str:
     return "\n".join(lines + ["", segments])
 
 
-# --- HTML -------------------------------------------------------------------------------------
-
-CSS = """
-body { font-family: system-ui, sans-serif; max-width: 1250px; margin: 2em auto; color: #222; }
-table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.92em; }
-th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; vertical-align: top; }
-th { background: #f1f1f1; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-td.thesis { color: #114; background: #f6f8ff; max-width: 28em; }
-figure { margin: 0.5em 0 2em; }
-figure img { max-width: 100%; border: 1px solid #ddd; }
-figcaption { font-size: 0.9em; color: #555; }
-.swatch { display: inline-block; width: 0.9em; height: 0.9em; margin-right: 0.4em; vertical-align: -0.1em; }
-.note { color: #8a4b00; font-size: 0.92em; }
-"""
-
-
-def _esc(x) -> str:
-    return html.escape(str(x))
-
+# --- the page ---------------------------------------------------------------------------------
 
 def describe_faults(faults: list[dict]) -> str:
     """A scenario's ``[[faults]]`` as one line: ``RM drive no_torque from 120 s; ...``
@@ -741,22 +733,20 @@ def describe_faults(faults: list[dict]) -> str:
     return "; ".join(one(f) for f in faults) or "-"
 
 
-def _runs_table(runs: list[RunView]) -> str:
+def run_rows(runs: list[RunView]) -> list[dict]:
+    """Per run what the page shows of it: the runs table's cells, its label and colour (the
+    columns of the metrics tables) and its evaluation and turn segments."""
     rows = []
     for r in runs:
         sc = r.record.get("scenario", {})
         params = sc.get("controller", {}).get("params", {})
-        rows.append(
-            f"<tr><td><span class='swatch' style='background:{r.colour}'></span>{_esc(r.label)}</td>"
-            f"<td>{_esc(r.dir)}</td><td>{_esc(sc.get('name', ''))}</td>"
-            f"<td>{_esc(r.controller)} {_esc(params) if params else ''}</td>"
-            f"<td>{_esc(describe_faults(sc.get('faults', [])))}</td>"
-            f"<td>{_esc(r.record.get('status', ''))} {_esc(r.record.get('reason', ''))}</td>"
-            f"<td class='num'>{_esc(sc.get('duration', ''))}</td>"
-            f"<td class='num'>{_esc(_ticks(r.record))}</td>"
-            f"<td class='note'>{_esc(r.problem)}</td></tr>")
-    return ("<table><tr><th>run</th><th>directory</th><th>scenario</th><th>controller (params)</th>"
-            "<th>actuator faults</th><th>status</th><th>duration (s)</th><th>ticks</th><th></th></tr>" + "".join(rows) + "</table>")
+        rows.append({"label": r.label, "colour": r.colour, "dir": str(r.dir), "scenario": sc.get("name", ""),
+                     "controller": r.controller, "params": str(params) if params else "",
+                     "faults": describe_faults(sc.get("faults", [])),
+                     "status": r.record.get("status", ""), "reason": r.record.get("reason", ""),
+                     "duration": sc.get("duration", ""), "ticks": _ticks(r.record), "problem": r.problem,
+                     "window": _segment_text(r.metrics, "eval"), "turn": _segment_text(r.metrics, "turn")})
+    return rows
 
 
 def _ticks(record: dict) -> str:
@@ -765,38 +755,31 @@ def _ticks(record: dict) -> str:
     return str(rows) if rows in ("", ticks) else f"{ticks} ({rows} rows)"
 
 
-def _headline_table(runs: list[RunView]) -> str:
-    head = "".join(f"<th style='color:{r.colour}'>{_esc(r.label)}</th>" for r in runs)
-    body = []
-    for row in HEADLINE:
-        cells = "".join(f"<td class='num'>{_esc(format_value(metric_value(r.metrics, row), row.scale))}</td>"
-                        for r in runs)
-        body.append(f"<tr><td>{_esc(row.label)}</td><td>{_esc(row.unit)}</td>"
-                    f"<td>{SEGMENT_NAMES[row.over]}</td>{cells}<td class='thesis'>{_esc(row.thesis)}</td></tr>")
-    spans = "".join(f"<li>{_esc(r.label)}: window = {_esc(_segment_text(r.metrics, 'eval'))}, "
-                    f"turn = {_esc(_segment_text(r.metrics, 'turn'))}</li>" for r in runs)
-    return (f"<table id='metrics'><tr><th>metric</th><th>unit</th><th>over</th>{head}<th>dissertation</th></tr>"
-            + "".join(body) + f"</table><p>Segments:</p><ul>{spans}</ul>"
-            "<p>Per-wheel values: mean over the six wheels (min…max). Traction usage from the plant's "
-            "contact forces (5.6); integrator share = mean|integrator| / mean|total| of the rover-level "
-            "command ((5.5) ATC2, (5.4) ICR).</p>")
+def headline_rows(runs: list[RunView]) -> list[dict]:
+    """The headline table: per ``HEADLINE`` row its label, unit, segment, its cells (a value per run) and
+    what the dissertation reports."""
+    return [{"label": row.label, "unit": row.unit, "over": SEGMENT_NAMES[row.over],
+             "cells": [format_value(metric_value(r.metrics, row), row.scale) for r in runs],
+             "thesis": row.thesis} for row in HEADLINE]
 
 
-def _segment_tables(runs: list[RunView]) -> str:
-    """All metrics of every segment, one table per segment, in a collapsed block."""
+def skipped_metrics(runs: list[RunView]) -> list[dict]:
+    """The runs whose metrics left some out for lack of columns, with those metrics."""
+    return [{"label": r.label, "metrics": r.metrics["skipped"]}
+            for r in runs if r.metrics and r.metrics["skipped"]]
+
+
+def segment_tables(runs: list[RunView]) -> list[dict]:
+    """All metrics of every segment (SI units): per segment its label and rows of metric, unit
+    and a value per run."""
     labels = list(dict.fromkeys(label for r in runs if r.metrics for label in r.metrics["segments"]))
-    units = mx.UNITS
-    out = ["<details><summary>All metrics per phase and segment (SI units)</summary>"]
+    tables = []
     for label in labels:
         keys = list(dict.fromkeys(k for r in runs if r.metrics for k in r.metrics["segments"].get(label, {})))
-        head = "".join(f"<th>{_esc(r.label)}</th>" for r in runs)
-        rows = "".join(
-            f"<tr><td>{_esc(k)}</td><td>{_esc(units.get(k, ''))}</td>"
-            + "".join(f"<td class='num'>{_esc(_raw(r, label, k))}</td>" for r in runs) + "</tr>"
-            for k in keys)
-        out.append(f"<h3>segment {_esc(label)}</h3><table><tr><th>metric</th><th>unit</th>{head}</tr>"
-                   f"{rows}</table>")
-    return "".join(out) + "</details>"
+        tables.append({"label": label, "rows": [
+            {"key": k, "unit": mx.UNITS.get(k, ""), "cells": [_raw(r, label, k) for r in runs]}
+            for k in keys]})
+    return tables
 
 
 def _raw(run: RunView, label: str, key: str) -> str:
@@ -804,17 +787,6 @@ def _raw(run: RunView, label: str, key: str) -> str:
     if isinstance(value, list):
         return " / ".join("n/a" if v is None else _num(v) for v in value)
     return "—" if value is None else _num(value) if isinstance(value, float) else str(value)
-
-
-def _section_html(s: Section) -> str:
-    anchor = "fig-" + s.number.split(",")[0].replace(".", "-")
-    images = "".join(f"<figure><img alt='{_esc(c)}' src='data:image/png;base64,{b}'>"
-                     f"<figcaption>{_esc(c)}</figcaption></figure>" for c, b in s.images)
-    notes = "".join(f"<p class='note'>Skipped: {_esc(n)}</p>" for n in s.notes)
-    if not s.images:
-        notes += "<p class='note'>No run has the data for this figure.</p>"
-    return (f"<section id='{anchor}'><h2>Figure {_esc(s.number)}: {_esc(s.title)}</h2>"
-            f"<p>{_esc(s.text)}</p>{notes}{images}</section>")
 
 
 def _draw(figure: Callable[[Context], Section], ctx: Context) -> Section:
@@ -836,15 +808,9 @@ def build_report(run_dirs: list[Path], out_dir: Path, zoom: tuple[float, float] 
     runs = load_runs(run_dirs, zoom)
     ctx = Context(runs, zoom)
     sections = [s for s in (_draw(figure, ctx) for figure in FIGURES) if s.images or not s.optional]
-    skipped = "".join(f"<li>{_esc(r.label)}: {_esc(', '.join(r.metrics['skipped']))}</li>"
-                      for r in runs if r.metrics and r.metrics["skipped"])
-    page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_esc(title)}</title>"
-            f"<style>{CSS}</style></head><body><h1>{_esc(title)}</h1>"
-            f"<p>Runs, each in its own colour in every figure"
-            f"{f'; time plots zoomed to {zoom[0]:g}-{zoom[1]:g} s' if zoom else ''}:</p>{_runs_table(runs)}"
-            f"<h2>Metrics beside the dissertation</h2>{_headline_table(runs)}"
-            + (f"<p>Metrics left out for lack of columns:</p><ul class='note'>{skipped}</ul>" if skipped else "")
-            + _segment_tables(runs) + "".join(_section_html(s) for s in sections) + "</body></html>\n")
+    page = render("run_report.html.j2", title=title, zoom=zoom, runs=run_rows(runs),
+                  headline=headline_rows(runs), skipped=skipped_metrics(runs),
+                  segment_tables=segment_tables(runs), sections=sections)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "index.html"
