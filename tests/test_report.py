@@ -165,3 +165,13 @@ def test_the_runs_table_names_the_actuator_faults():
     assert describe_faults(faults) == ("RM drive no_torque from 120 s; 1 steering stuck angle 0.5 "
                                        "from 60 s; LR drive scaled factor 0.25 from 0 s")
     assert describe_faults([]) == "-"
+
+
+def test_the_runs_table_shows_each_runs_colour_as_css(runs):
+    """The swatch and the metrics columns take the figures' colour as CSS (#rrggbb; the
+    matplotlib names such as tab:red are no CSS colours and were ignored by browsers)."""
+    from matplotlib.colors import to_hex
+    views = report.load_runs(runs, None)
+    rows = report.run_rows(views)
+    assert [r["colour"] for r in rows] == [to_hex(c) for c in report.PALETTE[:2]]
+    assert all(re.fullmatch(r"#[0-9a-f]{6}", r["colour"]) for r in rows)

@@ -37,6 +37,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 import pandas as pd
+from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 from matplotlib.transforms import blended_transform_factory
 
@@ -734,13 +735,13 @@ def describe_faults(faults: list[dict]) -> str:
 
 
 def run_rows(runs: list[RunView]) -> list[dict]:
-    """Per run what the page shows of it: the runs table's cells, its label and colour (the
-    columns of the metrics tables) and its evaluation and turn segments."""
+    """Per run what the page shows of it: the runs table's cells, its label and colour (as CSS
+    #rrggbb; the columns of the metrics tables) and its evaluation and turn segments."""
     rows = []
     for r in runs:
         sc = r.record.get("scenario", {})
         params = sc.get("controller", {}).get("params", {})
-        rows.append({"label": r.label, "colour": r.colour, "dir": str(r.dir), "scenario": sc.get("name", ""),
+        rows.append({"label": r.label, "colour": to_hex(r.colour), "dir": str(r.dir), "scenario": sc.get("name", ""),
                      "controller": r.controller, "params": str(params) if params else "",
                      "faults": describe_faults(sc.get("faults", [])),
                      "status": r.record.get("status", ""), "reason": r.record.get("reason", ""),
