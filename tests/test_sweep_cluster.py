@@ -134,7 +134,7 @@ name = "test-fails-in-step"
 """))
     first = run_sweep(sweep, tmp_path / "out", scheduler=local.scheduler_address)
     rows = pd.read_parquet(tmp_path / "out" / "sweep.parquet").set_index("controller")
-    assert first.exit_code == 1 and first.counts | {} == first.counts
+    assert first.exit_code == 1
     assert (first.counts["completed"], first.counts["aborted"]) == (1, 1)
     assert rows.loc["test-fails-in-step", "status"] == "aborted"
     assert rows.loc["test-fails-in-step", "reason"] == (

@@ -77,20 +77,21 @@ class SweepFile(_Strict):
     @field_validator("controllers")
     @classmethod
     def _unique_labels(cls, entries: list[ControllerEntry]) -> list[ControllerEntry]:
-        labels = [e.column for e in entries]
-        twice = sorted({label for label in labels if labels.count(label) > 1})
-        if twice:
-            raise ValueError(f"controller label(s) {', '.join(twice)} given twice (set label)")
+        _refuse_repeats([e.column for e in entries], "controller label(s) {} given twice (set label)")
         return entries
 
     @field_validator("axes")
     @classmethod
     def _unique_fields(cls, axes: list[Axis]) -> list[Axis]:
-        fields = [a.field for a in axes]
-        twice = sorted({f for f in fields if fields.count(f) > 1})
-        if twice:
-            raise ValueError(f"field(s) {', '.join(twice)} swept by two axes")
+        _refuse_repeats([a.field for a in axes], "field(s) {} swept by two axes")
         return axes
+
+
+def _refuse_repeats(names: list[str], message: str) -> None:
+    """ValueError(``message`` with the names given more than once) if there are any."""
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise ValueError(message.format(", ".join(twice)))
 
 
 @dataclasses.dataclass(frozen=True)
