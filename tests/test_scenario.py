@@ -67,3 +67,17 @@ def test_toml_syntax_error_and_missing_file(tmp_path):
         load_scenario(write(tmp_path, 'name = "t"\nduration = \n'))
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario(tmp_path / "absent.toml")
+
+
+def test_an_override_reaches_into_an_array_of_tables_counted_from_1():
+    """``faults[1].start``: the first ``[[faults]]`` table, as the error lines count them; a
+    bracketed plant parameter such as ``contact_model[1]`` stays a key as written."""
+    path = SCENARIOS / "fault_drive.toml"
+    given = load_scenario(path).faults[0]
+    moved = load_scenario(path, ["faults[1].start=30.0"]).faults
+    assert moved == [given | {"start": 30.0}]
+    with pytest.raises(ScenarioError, match=r"^.*fault_drive.toml: --set faults\[2\].start: faults has "
+                                            r"1 table\(s\), no \[2\] \(the first is \[1\]\)$"):
+        load_scenario(path, ["faults[2].start=30.0"])
+    scenario = load_scenario(SCENARIOS / "nominal.toml", ["plant.parameters.contact_model[1]=1"])
+    assert scenario.plant.parameters["contact_model[1]"] == 1.0

@@ -153,3 +153,12 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path):
     assert result.stderr.strip().splitlines() == [
         "rover-cosim: error: --scheduler tcp://127.0.0.1:9: cannot connect: Timed out trying to "
         "connect to tcp://127.0.0.1:9 after 10 s"]
+
+
+def test_an_axis_sweeps_a_field_of_a_fault_table(tmp_path):
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'name = "t"\nscenario = "{REPO / "scenarios" / "fault_drive.toml"}"\n'
+                    '[[axes]]\nfield = "faults[1].start"\nvalues = [20.0, 40.0]\n')
+    runs = load_sweep(path).runs
+    assert [r.scenario.faults[0]["start"] for r in runs] == [20.0, 40.0]
+    assert runs[0].scenario.faults[0]["wheel"] == "RM"

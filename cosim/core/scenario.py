@@ -11,6 +11,7 @@ every problem becomes one line ``file: field: value: what is wrong`` in a
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 from typing import Any, Literal, Sequence
@@ -297,13 +298,28 @@ def _apply_override(path: Path, raw: dict, override: str) -> None:
 
 
 def _set_field(path: Path, raw: dict, keys: list[str], value: Any) -> None:
-    """``raw[keys[0]][keys[1]]... = value``, creating the tables on the way."""
+    """``raw[keys[0]][keys[1]]... = value``, creating the tables on the way. A key
+    ``NAME[N]`` whose NAME is an array of tables (``[[faults]]``) is its N-th table, N = 1
+    the first (as the error lines count them): ``faults[1].start``; any other key, e.g.
+    the plant parameter ``contact_model[1]``, is a key as written."""
     table = raw
     for part in keys[:-1]:
-        table = table.setdefault(part, {})
+        table = _array_table(path, keys, table, part) or table.setdefault(part, {})
         if not isinstance(table, dict):
             raise ScenarioError(f"{path}: --set {'.'.join(keys)}: {part!r} is not a table")
     table[keys[-1]] = value
+
+
+def _array_table(path: Path, keys: list[str], table: dict, part: str) -> dict | None:
+    """The table ``part`` = ``NAME[N]`` names in an array of tables of ``table``, else None."""
+    indexed = re.fullmatch(r"(.+)\[(\d+)\]", part)
+    if indexed is None or not isinstance(table.get(indexed[1]), list):
+        return None
+    array, n = table[indexed[1]], int(indexed[2])
+    if not 1 <= n <= len(array):
+        raise ScenarioError(f"{path}: --set {'.'.join(keys)}: {indexed[1]} has {len(array)} "
+                            f"table(s), no [{n}] (the first is [1])")
+    return array[n - 1]
 
 
 def _toml_value(text: str) -> Any:
