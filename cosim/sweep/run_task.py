@@ -10,7 +10,8 @@ has the run's key; ``rerun`` of a sweep then skips it.
 
 A row: ``run`` (folder), ``key``, ``controller``, the swept fields, ``status``
 (``completed``, ``aborted`` or ``failed``), ``reason``, ``reused``,
-``wall_s`` (s, the run's wall time, also kept in ``run.json`` under ``sweep``), ``rtf`` (simulated over wall time of the loop) and every metric of ``run.json`` flattened: ``SEGMENT.METRIC``, a
+``wall_s`` (s, the run's wall time), ``started_at`` and ``ended_at`` (s since the epoch;
+all three also in ``run.json`` under ``sweep``), ``rtf`` (simulated over wall time of the loop) and every metric of ``run.json`` flattened: ``SEGMENT.METRIC``, a
 per-wheel metric as ``SEGMENT.METRIC[i]`` (i = 1..6), ``end.*`` and
 ``controller_flags.*``.
 """
@@ -39,7 +40,7 @@ class RunTask:
 
 def run_task(task: RunTask) -> dict[str, Any]:
     """Run ``task`` (in a worker) and return its row."""
-    started = time.perf_counter()
+    started_at, started = time.time(), time.perf_counter()
     try:
         outcome = run_scenario(task.run.scenario, task.fmu, task.out_dir,
                                scenario_file=task.scenario_file)
@@ -49,7 +50,9 @@ def run_task(task: RunTask) -> dict[str, Any]:
     record = read_record(task.out_dir)
     wall_s = time.perf_counter() - started
     if record:
-        write_run_json(task.out_dir, record | {"sweep": {"key": task.run.key, "wall_s": wall_s}})
+        record |= {"sweep": {"key": task.run.key, "wall_s": wall_s, "started_at": started_at,
+                             "ended_at": started_at + wall_s}}
+        write_run_json(task.out_dir, record)
     return row(task.run, task.out_dir, record, status, reason, wall_s, reused=False)
 
 
@@ -69,7 +72,9 @@ def row(run: SweepRun, out_dir: Path, record: dict, status: str, reason: str,
         wall_s: float | None, reused: bool) -> dict[str, Any]:
     out: dict[str, Any] = {"run": out_dir.name, "key": run.key, "controller": run.controller}
     out |= {field: _cell(value) for field, value in run.values.items()}
+    sweep = record.get("sweep") or {}
     out |= {"status": status, "reason": reason, "reused": reused, "wall_s": wall_s,
+            "started_at": sweep.get("started_at"), "ended_at": sweep.get("ended_at"),
             "rtf": (record.get("timing") or {}).get("rtf_total"),
             "last_tick": record.get("last_tick", -1)}
     return out | flat_metrics(record.get("metrics") or {})
