@@ -300,8 +300,8 @@ def _apply_override(path: Path, raw: dict, override: str) -> None:
 def _set_field(path: Path, raw: dict, keys: list[str], value: Any) -> None:
     """``raw[keys[0]][keys[1]]... = value``, creating the tables on the way. A key
     ``NAME[N]`` whose NAME is an array of tables (``[[faults]]``) is its N-th table, N = 1
-    the first (as the error lines count them): ``faults[1].start``; any other key, e.g.
-    the plant parameter ``contact_model[1]``, is a key as written."""
+    the first (as the error lines count them): ``faults[1].start``; any other key with
+    brackets, e.g. a plant parameter named ``k[1]``, is a key as written."""
     table = raw
     for part in keys[:-1]:
         table = _array_table(path, keys, table, part) or table.setdefault(part, {})
