@@ -468,3 +468,16 @@ def test_a_contact_model_other_than_0_to_3_fails_initialization(rover_plant_fmu,
     at initialization."""
     with pytest.raises(PlantError, match=rf"contact_model\[4\] = {value:g}: "):
         FmuPlant(rover_plant_fmu, STEP, {"contact_model[4]": value})
+
+
+def test_the_unevenness_takes_its_amplitudes_and_a_scale_on_them(rover_plant_fmu):
+    """``uneven_amplitude`` stays settable (scenarios/high_fidelity.toml halves it) and
+    ``uneven_scale`` multiplies it (the roughness sweep): the amplitudes in use are their
+    product, exactly the given ones at the default scale 1."""
+    from cosim.core.plant import FmuPlant
+    names = [f"uneven_amplitude_scaled[{i}]" for i in range(1, 7)]
+    with FmuPlant(rover_plant_fmu, 1e-3, {"terrain": 2.0, "uneven_amplitude[1]": 0.01}) as plant:
+        assert plant.get(names).tolist() == [0.01, 0.014, 0.01, 0.007, 0.005, 0.003]
+    with FmuPlant(rover_plant_fmu, 1e-3, {"terrain": 2.0, "uneven_amplitude[1]": 0.01,
+                                          "uneven_scale": 0.25}) as plant:
+        assert plant.get(names).tolist() == [0.0025, 0.0035, 0.0025, 0.00175, 0.00125, 0.00075]

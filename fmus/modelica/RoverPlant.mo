@@ -273,9 +273,11 @@ model RoverPlant
   parameter Real kink2_turn(unit="rad") = 0 "Change of the slope angle at the second kink (0: none; -kink_angle: level again after it)";
   parameter Real kink_tan(unit="1") = tan(kink_angle) "Slope after the first kink";
   parameter Real kink2_jump(unit="1") = tan(kink_angle + kink2_turn) - tan(kink_angle) "Change of the slope at the second kink";
-  parameter Real uneven_scale = 1 "Factor on the default unevenness amplitudes (0: the kink alone, 1: the amplitudes below)";
-  parameter Real uneven_amplitude[6](each unit="m") = {uneven_scale*0.02, uneven_scale*0.014, uneven_scale*0.01,
-    uneven_scale*0.007, uneven_scale*0.005, uneven_scale*0.003} "Amplitudes of the sinusoidal unevenness components";
+  parameter Real uneven_amplitude[6](each unit="m") = {0.02, 0.014, 0.01, 0.007, 0.005, 0.003} "Amplitudes of the sinusoidal unevenness components";
+  parameter Real uneven_scale = 1 "Factor on all unevenness amplitudes (0: the kink alone, 1: uneven_amplitude as given)";
+  parameter Real uneven_amplitude_scaled[6](each unit="m") = {uneven_scale*uneven_amplitude[1], uneven_scale*uneven_amplitude[2],
+    uneven_scale*uneven_amplitude[3], uneven_scale*uneven_amplitude[4], uneven_scale*uneven_amplitude[5],
+    uneven_scale*uneven_amplitude[6]} "Amplitudes of the unevenness components in use";
   parameter Real uneven_wavelength[6](each unit="m") = {2.0, 1.26, 0.8, 0.5, 0.32, 0.2} "Wavelengths of the unevenness components";
   parameter Integer uneven_seed = 1 "Seed of the headings and phases of the unevenness components";
   parameter Real uneven_heading[6](each unit="rad") = {
@@ -307,9 +309,9 @@ model RoverPlant
   parameter Real scm_height_x2(unit="m") = kink2_position "SCM surface: position of kink 2";
   parameter Real scm_height_w(unit="m") = kink_width "SCM surface: transition length of the kinks";
   parameter Real scm_wave_amplitude[6](each unit="m") = {
-    noEvent(if terrain == 2 then uneven_amplitude[1] else 0), noEvent(if terrain == 2 then uneven_amplitude[2] else 0),
-    noEvent(if terrain == 2 then uneven_amplitude[3] else 0), noEvent(if terrain == 2 then uneven_amplitude[4] else 0),
-    noEvent(if terrain == 2 then uneven_amplitude[5] else 0), noEvent(if terrain == 2 then uneven_amplitude[6] else 0)}
+    noEvent(if terrain == 2 then uneven_amplitude_scaled[1] else 0), noEvent(if terrain == 2 then uneven_amplitude_scaled[2] else 0),
+    noEvent(if terrain == 2 then uneven_amplitude_scaled[3] else 0), noEvent(if terrain == 2 then uneven_amplitude_scaled[4] else 0),
+    noEvent(if terrain == 2 then uneven_amplitude_scaled[5] else 0), noEvent(if terrain == 2 then uneven_amplitude_scaled[6] else 0)}
     "SCM surface: amplitudes of the unevenness components (0 unless terrain = 2)";
   parameter Real scm_wave_kx[6](each unit="rad/m") = {uneven_kx[1], uneven_kx[2], uneven_kx[3], uneven_kx[4], uneven_kx[5], uneven_kx[6]}
     "SCM surface: x components of the wave vectors";
@@ -581,12 +583,12 @@ equation
   for i in 1:6 loop
     z_g[i] = noEvent(if terrain == 3 then 1.0*map_height[i] else
       noEvent(if terrain >= 1 then Terrain.height(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
-      + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*sin(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
+      + noEvent(if terrain == 2 then sum(uneven_amplitude_scaled[k]*sin(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
     grad_x[i] = noEvent(if terrain == 3 then 1.0*map_slope_x[i] else
       noEvent(if terrain >= 1 then Terrain.slope(p_c0[i, 1], 0, kink_tan, kink_position, kink2_jump, kink2_position, kink_width) else 0)
-      + noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_kx[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
+      + noEvent(if terrain == 2 then sum(uneven_amplitude_scaled[k]*uneven_kx[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
     grad_y[i] = noEvent(if terrain == 3 then 1.0*map_slope_y[i] else
-      noEvent(if terrain == 2 then sum(uneven_amplitude[k]*uneven_ky[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
+      noEvent(if terrain == 2 then sum(uneven_amplitude_scaled[k]*uneven_ky[k]*cos(uneven_kx[k]*p_c0[i, 1] + uneven_ky[k]*p_c0[i, 2] + uneven_phase[k]) for k in 1:6) else 0));
   end for;
 
   // ---------------- Contact per wheel: normal (3.67)-(3.69), tangential (3.84)-(3.86) in the contact frame
