@@ -35,7 +35,7 @@ cannot be warm-started and was slower here (figures in the benchmark's output).
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
+from typing import Callable, Literal
 
 import daqp
 import numpy as np
@@ -120,6 +120,10 @@ class StageQP:
         self.lower[u_rows] = self.upper[u_rows] = target[self.rows_u]
 
 
+Fill = Callable[[StageQP, np.ndarray, np.ndarray, np.ndarray, ForceLimits], None]
+"""Writes one tick's data into a stage's QP: ``StageQP.fill`` or a compiled equal."""
+
+
 class ConstrainedAllocation:
     """``solve(F_u, G, u, F_N, limits) -> F`` (12,): ``F_u`` (12,) the unconstrained forces
     (4.45), ``G`` (3, 12) G_a, ``u`` (3,) u~*, ``F_N`` (6,) the normal force estimate,
@@ -139,39 +143,51 @@ class ConstrainedAllocation:
               limits: ForceLimits) -> np.ndarray:
         d = np.repeat(np.maximum(np.asarray(F_N, dtype=float), MIN_NORMAL_FORCE), 2)
         x_u, GD, target = F_u / d, G * d, np.asarray(u, dtype=float)
-        iterations = 0
-        for stage in (1, 2, 3):
-            z, lam, status, its = self._run(stage, x_u, GD, target, limits)
-            iterations += its
-            if status != INFEASIBLE:
-                break
-        if status < 0:
+        z, lam, stage, iterations = self.solve_scaled(x_u, GD, target, limits)
+        if stage == 0:
             return self._fail(F_u, G, target, limits, iterations)
-        if stage == 3:       # F_x, F_y as close as they go; then the yaw with them held
-            held = target.copy()
-            held[:2] = GD[:2] @ z[:N_X]
-            z4, lam4, status4, its = self._run(4, x_u, GD, held, limits)
-            iterations += its
-            if status4 >= 0:
-                z, lam, stage = z4, lam4, 4
         F = z[:N_X] * d
         self.diagnostics = ConstrainedDiagnostics(
             stage=stage, shortfall=target - G @ F, active=lam[:len(limits.kind)] != 0.0,
             iterations=iterations, failed=False)
         return F
 
+    def solve_scaled(self, x_u: np.ndarray, GD: np.ndarray, target: np.ndarray, limits: ForceLimits,
+                     fill: Fill = StageQP.fill) -> tuple[np.ndarray, np.ndarray, int, int]:
+        """The stages in traction-usage coordinates (module docstring): x_u (12,), G_a D (3, 12),
+        u~* (3,) -> (z of the last stage solved, its multipliers (rows of ``StageQP``), the
+        stage, the active-set iterations of all stages); stage 0 when the solver failed.
+        ``fill(qp, x_u, GD, target, limits)`` writes a stage's data (``StageQP.fill``, or the
+        compiled ``controller.compiled.constrained_kernel`` one)."""
+        iterations = 0
+        for stage in (1, 2, 3):
+            z, lam, status, its = self._run(stage, x_u, GD, target, limits, fill)
+            iterations += its
+            if status != INFEASIBLE:
+                break
+        if status < 0:
+            return z, lam, 0, iterations
+        if stage == 3:       # F_x, F_y as close as they go; then the yaw with them held
+            held = target.copy()
+            held[:2] = GD[:2] @ z[:N_X]
+            z4, lam4, status4, its = self._run(4, x_u, GD, held, limits, fill)
+            iterations += its
+            if status4 >= 0:
+                z, lam, stage = z4, lam4, 4
+        return z, lam, stage, iterations
+
     def last_problem(self, stage: int) -> StageQP | None:
         """The QP of ``stage`` as filled at the last tick that ran it (for the solver
         comparison), None if none did."""
         return self._stages.get(stage, (None, None))[0]
 
-    def _run(self, stage: int, x_u, GD, target, limits) -> tuple[np.ndarray, np.ndarray, int, int]:
+    def _run(self, stage: int, x_u, GD, target, limits, fill: Fill) -> tuple[np.ndarray, np.ndarray, int, int]:
         """Solve ``stage`` in its DAQP workspace, warm from the last active set (H is constant,
         so the update keeps its factorization)."""
         qp, model = self._stages.get(stage, (None, None))
         if qp is None:
             qp = StageQP(stage, self.objective == "minmax", limits)
-        qp.fill(x_u, GD, target, limits)
+        fill(qp, x_u, GD, target, limits)
         if model is None:
             model = daqp.Model()
             model.setup(qp.H, qp.f, qp.A, qp.upper, qp.lower, qp.sense)

@@ -93,9 +93,16 @@ def _offsets(*sizes: int) -> tuple[int, ...]:
  _C_MASS, _C_G, _C_WHEEL, _C_WK0, _C_WK1, _C_SCALE, _C_SIGMA0, _C_DAMPING, _C_TLIMIT,
  _C_PIVOTS, _N_CONST) = _offsets(3, 3, 3, 9, 18, 1, 1, 1, 1, 1, 1, 1, 7, 2, 2, 2, 1, 1, 1, 9)
 # State (one float64 vector): error integral, last u~*, null-space basis (12, 9), rho* and
-# its PT1 state, filter states (3, channels), drive-torque integrators, started flag.
+# its PT1 state, filter states (3, channels), drive-torque integrators, started flag; the
+# constrained allocation's axes left short at the last tick (1.0: held in the integrator)
+# and the forces it allocated then.
 (_S_INT, _S_UPREV, _S_BASIS, _S_RHO_TARGET, _S_RHO, _S_FORCE, _S_VEL, _S_OBS, _S_TDRIVE,
- _S_STARTED, _N_STATE) = _offsets(3, 3, 108, 9, 9, 36, 54, 54, 6, 1)
+ _S_STARTED, _S_SATURATED, _S_FT_PREV, _N_STATE) = _offsets(3, 3, 108, 9, 9, 36, 54, 54, 6, 1, 3, 12)
+# Work (one float64 vector, rewritten every tick): what _front hands to the allocation and to
+# _back: F_N, v_c (6 x 3), drive-force bias, the (5.5) terms (4, 3), F_ls, F_u, the allocated
+# F_T, G_a (3, 12), u~*, integrator held flags, rank, s_max, s_min, optimizer failed.
+(_W_FN, _W_VC, _W_BIAS, _W_TERMS, _W_FLS, _W_FU, _W_FT, _W_G, _W_UTILDE, _W_HELD, _W_RANK,
+ _W_SMAX, _W_SMIN, _W_FAILED, _N_WORK) = _offsets(6, 18, 6, 12, 12, 12, 12, 36, 3, 3, 1, 1, 1, 1)
 # Diagnostics, the order of controller/atc2.py DIAGNOSTICS.
 (_D_TERMS, _D_FLS, _D_FT, _D_RHO, _D_ZETA, _D_FN, _D_RANK, _D_COND, _D_RES, _D_HELD, _D_FAILED,
  _D_BIAS, _N_DIAG) = _offsets(12, 12, 12, 9, 6, 6, 1, 1, 1, 3, 1, 6)
@@ -332,24 +339,24 @@ def _wheel(p, k0, k1, scale, sigma_0, damping, omega, delta, delta_dot, T_omega,
 
 
 @numba.njit(cache=True)
-def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
-    """One ATC2 tick; see the module docstring. ``filters`` (3, 3, 4): [A_d | B_d] of the
-    force, velocity and observer filters."""
+def _front(tick, u, const, state, coef, bogie, reference, filters, work):
+    """Steps 1-4 of the module docstring, up to the wheel forces F_u of (4.45): writes the
+    ``_W_*`` fields of ``work`` (F_T is left to the caller: F_u, or F_u within the limits)."""
     started = state[_S_STARTED] != 0.0
     dt = const[_C_DT]
     wheel = const[_C_WHEEL:_C_WHEEL + 7]
     r, I_y = wheel[0], wheel[1]
     v_r, w_r, rpy, q_b, qd_b = u[0:3], u[3:6], u[6:9], u[9:12], u[12:15]
-    delta, delta_dot, omega = u[15:21], u[21:27], u[27:33]
+    delta, omega = u[15:21], u[27:33]
     y_ref, dy_ref, T_applied = u[33:36], u[36:39], u[39:45]
 
     kin = np.empty((6, coef.shape[2]))
     evaluate(coef, bogie, q_b, kin)                                        # (3.2)-(3.5)
     R = np.empty((3, 3))
     _rpy_matrix(rpy, R)
-    F_N = np.empty(6)
+    F_N = work[_W_FN:_W_FN + 6]
     _normal_forces(kin, R, const[_C_MASS], const[_C_G], const[_C_PIVOTS:_C_PIVOTS + 9], F_N)
-    v_c = np.empty(18)                                                     # (3.5)
+    v_c = work[_W_VC:_W_VC + 18]                                           # (3.5)
     for i in range(6):
         for row in range(3):
             o = _CJ + 9 * row
@@ -367,7 +374,8 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
         vx, vy = c * v_c[3 * i] + s * v_c[3 * i + 1], c * v_c[3 * i + 1] - s * v_c[3 * i]
         F_c[i, 0] = (F_N[i] * wheel[3]) * np.tanh((omega[i] * r - vx) * wheel[5])
         F_c[i, 1] = (F_N[i] * -wheel[4]) * np.tanh(vy * wheel[6])
-    bias = np.zeros(6)
+    bias = work[_W_BIAS:_W_BIAS + 6]
+    bias[:] = 0.0
     observer = const[_C_OBSERVER] != 0.0
     if observer:                                                           # (3.27)
         samples = np.empty(18)
@@ -380,7 +388,7 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
             bias[i] = (value[3 * i + 1] - I_y * rate[3 * i]) / r - value[3 * i + 2]
             F_c[i, 0] += bias[i]
 
-    G = np.empty((3, 12))                                                  # (4.11)
+    G = work[_W_G:_W_G + 36].reshape((3, 12))                              # (4.11)
     for i in range(6):
         for k in range(2):
             o = _CJ + 9 * k
@@ -391,7 +399,8 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
     # rover level (4.23) with the anti-windup of Section 4.2.1
     u_prev = state[_S_UPREV:_S_UPREV + 3]
     integral = state[_S_INT:_S_INT + 3]
-    held = np.zeros(3, dtype=np.bool_)
+    held = work[_W_HELD:_W_HELD + 3]
+    held[:] = 0.0
     if started:
         achieved = np.empty(12)                                            # (4.48)
         for i in range(6):
@@ -402,10 +411,13 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
             acc = 0.0
             for j in range(12):
                 acc += G[a, j] * achieved[j]
-            held[a] = np.abs(u_prev[a] - acc) > const[_C_THR + a]          # (4.13)
+            held[a] = 1.0 if np.abs(u_prev[a] - acc) > const[_C_THR + a] else 0.0  # (4.13)
+    for a in range(3):          # the axes the constrained allocation left short at the last tick
+        if state[_S_SATURATED + a] != 0.0:
+            held[a] = 1.0
     y = (v_r[0], v_r[1], w_r[2])
     for a in range(3):
-        integral[a] = integral[a] + (0.0 if held[a] else y[a] - y_ref[a]) * dt
+        integral[a] = integral[a] + (0.0 if held[a] != 0.0 else y[a] - y_ref[a]) * dt
     JF = np.empty(6)                                                       # J_F,N^T F_N (4.6)
     for row in range(6):
         acc = 0.0
@@ -426,8 +438,8 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
         inner[1, a] = dy_ref[a]
         inner[2, a] = -const[_C_K0 + a] * (y[a] - y_ref[a])
         inner[3, a] = -const[_C_KI + a] * integral[a]
-    terms = np.empty((4, 3))
-    u_tilde = np.empty(3)
+    terms = work[_W_TERMS:_W_TERMS + 12].reshape((4, 3))
+    u_tilde = work[_W_UTILDE:_W_UTILDE + 3]
     for a in range(3):
         for t in range(4):
             acc = 0.0
@@ -461,11 +473,12 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
             following = _polar(previous - projected, basis)               # (4.44)
     if not following:
         _svd_pinv_and_null_basis(G, previous, G_pinv, basis)
-    F_ls = np.empty(12)
+    F_ls = work[_W_FLS:_W_FLS + 12]
     _mul_vec(G_pinv, u_tilde, F_ls)                                        # (4.43)
     rho = state[_S_RHO:_S_RHO + 9]
     rho_target = state[_S_RHO_TARGET:_S_RHO_TARGET + 9]
     failed = False
+    F_u = work[_W_FU:_W_FU + 12]
     if const[_C_OPTIMIZE] != 0.0:
         if not started or tick % int(const[_C_EVERY]) == 0:               # (4.47)
             weight = np.empty(12)
@@ -483,11 +496,29 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
             rho[:] = rho + const[_C_ALPHA] * (rho_target - rho)            # PT1
         else:
             rho[:] = rho_target
-        F_T = np.empty(12)
-        _mul_vec(basis, rho, F_T)
-        F_T += F_ls                                                        # (4.45)
+        _mul_vec(basis, rho, F_u)
+        F_u += F_ls                                                        # (4.45)
     else:
-        F_T = F_ls.copy()                                                  # rho = 0 (4.43)
+        F_u[:] = F_ls                                                      # rho = 0 (4.43)
+    work[_W_RANK], work[_W_SMAX], work[_W_SMIN] = rank, s_max, s_min
+    work[_W_FAILED] = 1.0 if failed else 0.0
+
+
+@numba.njit(cache=True)
+def _back(u, cmd, diag, const, state, filters, work):
+    """Steps 5-6 of the module docstring on the allocated forces ``work[_W_FT]``: the residual
+    (4.46), the filters, the wheel level, the commands and the diagnostics."""
+    started = state[_S_STARTED] != 0.0
+    dt = const[_C_DT]
+    wheel = const[_C_WHEEL:_C_WHEEL + 7]
+    delta, delta_dot, omega = u[15:21], u[21:27], u[27:33]
+    F_N, v_c, bias = work[_W_FN:_W_FN + 6], work[_W_VC:_W_VC + 18], work[_W_BIAS:_W_BIAS + 6]
+    G, u_tilde = work[_W_G:_W_G + 36].reshape((3, 12)), work[_W_UTILDE:_W_UTILDE + 3]
+    terms, F_ls = work[_W_TERMS:_W_TERMS + 12].reshape((4, 3)), work[_W_FLS:_W_FLS + 12]
+    F_T, held = work[_W_FT:_W_FT + 12], work[_W_HELD:_W_HELD + 3]
+    rank, s_max, s_min = int(work[_W_RANK]), work[_W_SMAX], work[_W_SMIN]
+    rho = state[_S_RHO:_S_RHO + 9]
+    u_prev = state[_S_UPREV:_S_UPREV + 3]
     residual = np.empty(3)
     _mul_vec(G, F_T, residual)
     residual -= u_tilde                                                    # (4.46)
@@ -527,9 +558,18 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters):
     diag[_D_COND] = s_max / s_min if rank == 3 else np.inf
     diag[_D_RES] = np.sqrt(np.sum(residual * residual))
     for a in range(3):
-        diag[_D_HELD + a] = 1.0 if held[a] else 0.0
-    diag[_D_FAILED] = 1.0 if failed else 0.0
+        diag[_D_HELD + a] = held[a]
+    diag[_D_FAILED] = work[_W_FAILED]
     diag[_D_BIAS:_D_BIAS + 6] = bias
+
+
+@numba.njit(cache=True)
+def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters, work):
+    """One ATC2 tick with the dissertation's allocation (F_T = F_u); see the module docstring.
+    ``filters`` (3, 3, 4): [A_d | B_d] of the force, velocity and observer filters."""
+    _front(tick, u, const, state, coef, bogie, reference, filters, work)
+    work[_W_FT:_W_FT + 12] = work[_W_FU:_W_FU + 12]
+    _back(u, cmd, diag, const, state, filters, work)
 
 
 class Atc2Kernel:
@@ -573,9 +613,11 @@ class Atc2Kernel:
         for k, fil in enumerate(filters):
             self.filters[k, :, :3], self.filters[k, :, 3] = fil._Ad, fil._Bd
         self.state = np.zeros(_N_STATE)
+        self.work = np.zeros(_N_WORK)
         self._u = np.zeros(N_INPUTS)
         _step(0, self._u, np.empty(N_COMMANDS), np.empty(N_DIAGNOSTICS), self.const,
-              np.zeros(_N_STATE), _COEF, WHEEL_BOGIE_INDEX, self.reference, self.filters)
+              np.zeros(_N_STATE), _COEF, WHEEL_BOGIE_INDEX, self.reference, self.filters,
+              self.work)
         _step.disable_compile()     # outputs of another dtype or layout: TypeError, not a compile
         self._index = {name: k for k, name in enumerate(INPUT_NAMES)}
         start, self._groups = 0, {}
@@ -603,7 +645,7 @@ class Atc2Kernel:
         place: no copy and no type test (``Atc2Controller.step``'s path; another dtype or
         layout is a TypeError)."""
         _step(tick, u, out_commands, out_diagnostics, self.const, self.state, _COEF,
-              WHEEL_BOGIE_INDEX, self.reference, self.filters)
+              WHEEL_BOGIE_INDEX, self.reference, self.filters, self.work)
 
     def pack(self, inputs: Mapping[str, Any]) -> np.ndarray:
         """The flat input vector from signal names (``v_r[1]``) or group names (``v_r``)."""
