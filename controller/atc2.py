@@ -185,9 +185,6 @@ class Atc2Parameters(ControllerParameters):
         if value and info.data.get("solver") == "scipy":
             raise ValueError('the compiled kernel solves (4.47) in closed form only '
                              '(solver = "scipy" runs in numpy: compiled = false)')
-        if value and info.data.get("allocation") == "constrained":
-            raise ValueError('the compiled kernel has no constrained allocation '
-                             '(allocation = "constrained" runs in numpy: compiled = false)')
         if value and info.data.get("fdir") != "off":
             raise ValueError('the compiled kernel has no fault detection (fdir runs in numpy: '
                              'compiled = false)')
@@ -200,6 +197,13 @@ class Atc2Parameters(ControllerParameters):
         if value == "recover" and info.data.get("allocation") != "constrained":
             raise ValueError('recovery reallocates with limits: it needs allocation = "constrained"')
         return value
+
+
+def limit_parameters(params: Atc2Parameters) -> LimitParameters:
+    """The constrained allocation's limits from ATC2's parameters (the rest: Table 5.3)."""
+    return LimitParameters(traction_limit=params.traction_limit,
+                           polygon_sides=params.friction_polygon_sides,
+                           steering_rate=params.steering_rate_limit)
 
 
 @register("atc2")
@@ -227,10 +231,14 @@ class Atc2Controller(Controller):
         self.diagnostics = DIAGNOSTICS + (CONSTRAINED_LAYOUT.signals if constrained else ()) \
             + (FDIR_LAYOUT.signals if monitored else ())
         self.kernel = None
-        if params.compiled:            # (the parameters refuse compiled with limits or fdir)
+        if params.compiled:            # (the parameters refuse compiled with fdir)
             from .compiled.atc2_kernel import Atc2Kernel
             self.kernel = Atc2Kernel(params, dt)
             self._commands = np.empty(len(self.outputs))
+            self._kernel_diagnostics = np.zeros(self.kernel.n_diagnostics)   # written by the kernel
+            self.diag = DIAGNOSTIC_LAYOUT.bind(self._kernel_diagnostics[:len(DIAGNOSTICS)])
+            if constrained:
+                self.constrained_diag = CONSTRAINED_LAYOUT.bind(self._kernel_diagnostics[len(DIAGNOSTICS):])
             return
         self.rover = RoverLevelController(params.k_r0, params.k_rI,
                                           windup_threshold=params.windup_threshold)
@@ -249,9 +257,7 @@ class Atc2Controller(Controller):
         self.allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize,
                                      params.solver,
                                      ConstrainedAllocation(params.objective) if constrained else None)
-        self.limits = LimitBuilder(LimitParameters(
-            traction_limit=params.traction_limit, polygon_sides=params.friction_polygon_sides,
-            steering_rate=params.steering_rate_limit), dt) if constrained else None
+        self.limits = LimitBuilder(limit_parameters(params), dt) if constrained else None
         self._saturated = None
 
     def _reset_monitor(self, params: Atc2Parameters, dt: float, monitored: bool) -> None:
@@ -264,7 +270,7 @@ class Atc2Controller(Controller):
 
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
         if self.kernel is not None:
-            self.kernel.step_vector(tick, u, self._commands, self.diag.values)
+            self.kernel.step_vector(tick, u, self._commands, self._kernel_diagnostics)
             return self._commands.copy()
         s = self.sensors
         s.values[:] = u

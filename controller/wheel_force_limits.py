@@ -166,6 +166,12 @@ class LimitBuilder:
         self._drive_rows = slice(n_f, n_f + N_WHEELS)
         self._steer_rows = slice(n_f + N_WHEELS, n_rows)
 
+    @property
+    def rows(self) -> ForceLimits:
+        """The rows as last written by ``limits`` (the constant friction rows from the start;
+        the compiled path writes the others, ``controller.compiled.constrained_kernel``)."""
+        return self._limits
+
     def binding(self, active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per wheel (6,) each, whether its friction, drive or steering rows bind, from the
         binding rows ``active`` (m,) bool of a solution."""

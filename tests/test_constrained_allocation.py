@@ -220,7 +220,6 @@ def test_a_drive_without_torque_rolls_free_and_still_carries_lateral_force():
 
 @pytest.mark.parametrize("params, field, message", [
     ({"fdir": "recover"}, "fdir", 'needs allocation = "constrained"'),
-    ({"allocation": "constrained", "compiled": True}, "compiled", "no constrained allocation"),
     ({"fdir": "detect", "compiled": True}, "compiled", "no fault detection"),
     ({"objective": "maxmin"}, "objective", "'traction' or 'minmax'"),
 ])
@@ -238,6 +237,8 @@ def test_atc2_publishes_the_constrained_and_fdir_diagnostics_only_when_asked():
     from controller.parameters import validate_parameters
     for params, extra in (({}, 0), ({"compiled": True}, 0),
                           ({"allocation": "constrained"}, len(CONSTRAINED_LAYOUT.signals)),
+                          ({"allocation": "constrained", "compiled": True},
+                           len(CONSTRAINED_LAYOUT.signals)),
                           ({"allocation": "constrained", "fdir": "recover"},
                            len(CONSTRAINED_LAYOUT.signals) + len(FDIR_LAYOUT.signals))):
         controller = Atc2Controller()

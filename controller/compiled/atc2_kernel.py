@@ -56,7 +56,7 @@ import numba
 import numpy as np
 
 from ..allocation import Allocation
-from ..atc2 import Atc2Parameters
+from ..atc2 import SATURATION_TOLERANCE, Atc2Parameters, limit_parameters
 from ..allocation_matrix import _SVD_EPS, GRAM_RANK_TOLERANCE, VIRTUAL_ROWS
 from ..bb2_geometry import BOGIE_PIVOTS, ROVER_MASS
 from ..derivative_filter import DerivativeFilter
@@ -65,6 +65,8 @@ from ..rover_level import G as GRAVITY, OUTPUTS, RoverLevelController
 from ..traction_optimizer import MIN_NORMAL_FORCE
 from ..wheel_level import WheelLevelController
 from ._kinematics import WHEEL_BOGIE_INDEX, coefficients, evaluate
+from .constrained_kernel import (N_CONSTRAINED_DIAGNOSTICS, CompiledConstrainedAllocation, fill_stage,
+                                 finish, limit_rows, scale)
 
 INPUT_GROUPS = (("v_r", 3), ("w_r", 3), ("rpy", 3), ("q_b", 3), ("qd_b", 3), ("delta", 6),
                 ("delta_dot", 6), ("omega", 6), ("ref.v_x", 1), ("ref.v_y", 1), ("ref.w_z", 1),
@@ -572,6 +574,29 @@ def _step(tick, u, cmd, diag, const, state, coef, bogie, reference, filters, wor
     _back(u, cmd, diag, const, state, filters, work)
 
 
+@numba.njit(cache=True)
+def _front_constrained(tick, u, const, state, coef, bogie, reference, filters, work, lc, A, lower,
+                       upper, n_f, x_u, GD, d):
+    """``_front``, then the limit rows at this tick and the traction-usage coordinates of the
+    constrained allocation (``constrained_kernel.limit_rows``, ``scale``)."""
+    _front(tick, u, const, state, coef, bogie, reference, filters, work)
+    F_N = work[_W_FN:_W_FN + 6]
+    limit_rows(F_N, u[27:33], u[15:21], work[_W_VC:_W_VC + 18], state[_S_FT_PREV:_S_FT_PREV + 12],
+               state[_S_STARTED] != 0.0, lc, A, lower, upper, n_f)
+    scale(F_N, work[_W_FU:_W_FU + 12], work[_W_G:_W_G + 36].reshape((3, 12)), x_u, GD, d)
+
+
+@numba.njit(cache=True)
+def _back_constrained(u, cmd, diag, cdiag, const, state, filters, work, stage, iterations, z, lam,
+                      d, n_f, sides, tolerance):
+    """The allocated forces from the stage's solution z (``constrained_kernel.finish``), then
+    ``_back``."""
+    finish(stage, iterations, z, lam, d, work[_W_FU:_W_FU + 12], work[_W_G:_W_G + 36].reshape((3, 12)),
+           work[_W_UTILDE:_W_UTILDE + 3], work[_W_FT:_W_FT + 12], state[_S_SATURATED:_S_SATURATED + 3],
+           state[_S_FT_PREV:_S_FT_PREV + 12], cdiag, n_f, sides, tolerance)
+    _back(u, cmd, diag, const, state, filters, work)
+
+
 class Atc2Kernel:
     """ATC2's tick in one compiled call; ``step(tick, inputs, out_commands, out_diagnostics)``.
 
@@ -584,6 +609,8 @@ class Atc2Kernel:
     def __init__(self, params: Atc2Parameters, dt: float):
         if params.solver != "closed-form":
             raise ValueError("solver: only the closed-form solve of (4.47) is compiled")
+        if params.fdir != "off":
+            raise ValueError("fdir: fault detection and recovery are not compiled")
         rover = RoverLevelController(params.k_r0, params.k_rI,
                                      windup_threshold=params.windup_threshold)
         allocation = Allocation(dt, params.update_every, params.rho_tau, params.optimize)
@@ -615,10 +642,17 @@ class Atc2Kernel:
         self.state = np.zeros(_N_STATE)
         self.work = np.zeros(_N_WORK)
         self._u = np.zeros(N_INPUTS)
-        _step(0, self._u, np.empty(N_COMMANDS), np.empty(N_DIAGNOSTICS), self.const,
-              np.zeros(_N_STATE), _COEF, WHEEL_BOGIE_INDEX, self.reference, self.filters,
-              self.work)
-        _step.disable_compile()     # outputs of another dtype or layout: TypeError, not a compile
+        self._u_tilde = self.work[_W_UTILDE:_W_UTILDE + 3]
+        self.constrained = None
+        if params.allocation == "constrained":
+            self.constrained = CompiledConstrainedAllocation(limit_parameters(params), params.objective, dt)
+        self.n_diagnostics = N_DIAGNOSTICS + (N_CONSTRAINED_DIAGNOSTICS if self.constrained else 0)
+        self.step_vector(0, self._u, np.empty(N_COMMANDS), np.empty(self.n_diagnostics),
+                         np.zeros(_N_STATE))
+        used = (_step,) if self.constrained is None else (_front_constrained, _back_constrained, fill_stage)
+        for function in used:
+            function.disable_compile()   # arguments of another dtype or layout: TypeError
+        self.reset()
         self._index = {name: k for k, name in enumerate(INPUT_NAMES)}
         start, self._groups = 0, {}
         for name, size in INPUT_GROUPS:
@@ -628,6 +662,8 @@ class Atc2Kernel:
     def reset(self) -> None:
         """Zero the integrators and filters; the next step starts as the first."""
         self.state[:] = 0.0
+        if self.constrained is not None:
+            self.constrained.reset()
 
     def step(self, tick: int, inputs, out_commands: np.ndarray, out_diagnostics: np.ndarray) -> None:
         """Tick ``tick``: ``inputs`` (45,) in INPUT_NAMES order (any array-like, copied into
@@ -640,12 +676,24 @@ class Atc2Kernel:
         self.step_vector(tick, self._u, out_commands, out_diagnostics)
 
     def step_vector(self, tick: int, u: np.ndarray, out_commands: np.ndarray,
-                    out_diagnostics: np.ndarray) -> None:
+                    out_diagnostics: np.ndarray, state: np.ndarray | None = None) -> None:
         """``step`` on ``u``, a float64 C-contiguous (45,) vector in INPUT_NAMES order, read in
         place: no copy and no type test (``Atc2Controller.step``'s path; another dtype or
-        layout is a TypeError)."""
-        _step(tick, u, out_commands, out_diagnostics, self.const, self.state, _COEF,
-              WHEEL_BOGIE_INDEX, self.reference, self.filters, self.work)
+        layout is a TypeError). ``state`` another state vector than the kernel's (the
+        constructor's scratch step)."""
+        state = self.state if state is None else state
+        if self.constrained is None:
+            _step(tick, u, out_commands, out_diagnostics, self.const, state, _COEF,
+                  WHEEL_BOGIE_INDEX, self.reference, self.filters, self.work)
+            return
+        c, rows = self.constrained, self.constrained.rows
+        _front_constrained(tick, u, self.const, state, _COEF, WHEEL_BOGIE_INDEX, self.reference,
+                           self.filters, self.work, c.lc, rows.A, rows.lower, rows.upper,
+                           c.n_friction, c.x_u, c.GD, c.d)
+        z, lam, stage, iterations = c.solve(self._u_tilde)                    # DAQP
+        _back_constrained(u, out_commands, out_diagnostics, out_diagnostics[N_DIAGNOSTICS:],
+                          self.const, state, self.filters, self.work, stage, iterations, z, lam,
+                          c.d, c.n_friction, c.sides, SATURATION_TOLERANCE)
 
     def pack(self, inputs: Mapping[str, Any]) -> np.ndarray:
         """The flat input vector from signal names (``v_r[1]``) or group names (``v_r``)."""

@@ -13,7 +13,8 @@ Whether the cache holds a kernel is found by constructing the kernel while a lis
 numba's compile event refuses to compile: a cache hit loads the code without that event,
 a miss raises it before any compiling starts. The argument types of a kernel's compiled
 call do not depend on the parameter values, so one kernel with default parameters warms
-every run.
+every run (ATC2: one with the dissertation's allocation, one with the constrained one,
+whose compiled parts are separate functions).
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ from .icr_kernel import IcrKernel
 
 DT = 1e-3   # s; the step only scales constants, any positive value loads the same code
 KERNELS: dict[str, tuple[Callable[[], object], float]] = {
-    "atc2": (lambda: Atc2Kernel(Atc2Parameters(), DT), 45.0),
+    "atc2": (lambda: (Atc2Kernel(Atc2Parameters(), DT),
+                      Atc2Kernel(Atc2Parameters(allocation="constrained"), DT)), 60.0),
     "icr": (lambda: IcrKernel(IcrParameters(), DT), 2.0),
 }
 """Controller name -> (a constructor of its kernel, which loads or compiles its code; the CPU

@@ -84,6 +84,7 @@ class IcrKernel:
     The constructor steps a scratch state once (code loaded before the first real tick)."""
 
     def __init__(self, params: IcrParameters, dt: float):
+        self.n_diagnostics = N_DIAGNOSTICS
         k_p, k_i, i_limit = (np.asarray(value, dtype=float)
                              for value in (params.k_p, params.k_i, params.i_limit))
         self.gains = np.empty(10)

@@ -25,16 +25,24 @@ from .icr_kernel import IcrKernel
 CONTROLLERS = {"atc2": (Atc2Controller, Atc2Kernel), "icr": (IcrController, IcrKernel)}
 
 
-def signal_names(controller: str) -> tuple[list[str], list[str]]:
-    """(input columns, command and ``diag.*`` columns) of ``controller`` in a results file."""
+def signal_names(controller: str, params: Mapping[str, Any] | None = None) -> tuple[list[str], list[str]]:
+    """(input columns, command and ``diag.*`` columns) of ``controller`` in a results file;
+    ``params`` those of the run, where they add diagnostics (ATC2's constrained allocation)."""
     cls = CONTROLLERS[controller][0]
+    diagnostics = cls.diagnostics
+    if params:
+        instance = cls()
+        instance.reset(validate_parameters(controller, cls.Parameters, params), 1e-3)
+        diagnostics = instance.diagnostics
     return ([s.name for s in cls.inputs],
-            [s.name for s in cls.outputs] + [f"diag.{s.name}" for s in cls.diagnostics])
+            [s.name for s in cls.outputs] + [f"diag.{s.name}" for s in diagnostics])
 
 
-def read_run(path: Path, controller: str, stop: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(ticks (n,), inputs (n, n_in), commands and diagnostics (n, n_out)) of a results file."""
-    inputs, outputs = signal_names(controller)
+def read_run(path: Path, controller: str, stop: int | None = None,
+             params: Mapping[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ticks (n,), inputs (n, n_in), commands and diagnostics (n, n_out)) of a results file
+    (``params`` as ``signal_names``)."""
+    inputs, outputs = signal_names(controller, params)
     table = pq.read_table(path, columns=["tick"] + inputs + outputs)
     if stop is not None:
         table = table.slice(0, stop)
@@ -48,17 +56,17 @@ def replay(controller: str, params: Mapping[str, Any], dt: float, ticks: np.ndar
     kernel stepped on the recorded ``inputs`` at ``ticks``."""
     cls, kernel_cls = CONTROLLERS[controller]
     params = validate_parameters(controller, cls.Parameters, params)
-    n_out = len(cls.outputs) + len(cls.diagnostics)
-    out = np.empty((len(ticks), n_out))
+    n_cmd = len(cls.outputs)
     if compiled:
         kernel = kernel_cls(params, dt)
-        n_cmd = len(cls.outputs)
+        out = np.empty((len(ticks), n_cmd + kernel.n_diagnostics))
         for k, (tick, u) in enumerate(zip(ticks, inputs)):
             row = out[k]
             kernel.step(int(tick), u, row[:n_cmd], row[n_cmd:])
     else:
         c = cls()
         c.reset(params, dt)
+        out = np.empty((len(ticks), n_cmd + len(c.diagnostics)))
         for k, (tick, u) in enumerate(zip(ticks, inputs)):
             out[k, :len(cls.outputs)] = c.step(int(tick), u)
             out[k, len(cls.outputs):] = c.diagnostic_values()
@@ -78,12 +86,13 @@ range 3e-9 at 1.2) is not held to far less than one rounding unit of its value: 
 
 
 def relative_differences(reference: np.ndarray, other: np.ndarray, strict: bool = False,
-                         range_floor: float = RANGE_FLOOR) -> np.ndarray:
+                         range_floor: float = RANGE_FLOOR,
+                         magnitude_floor: float = MAGNITUDE_FLOOR) -> np.ndarray:
     """Per column (n_out,): max |other - reference| / scale; 0 where identical.
 
     ``strict``: scale = the range (max - min) of the reference, 1 where it is zero. Otherwise
-    scale = max(range, MAGNITUDE_FLOOR max|reference|), and 1 (absolute) where that is below
-    ``range_floor`` (RANGE_FLOOR unless given)."""
+    scale = max(range, magnitude_floor max|reference|), and 1 (absolute) where that is below
+    ``range_floor`` (RANGE_FLOOR and MAGNITUDE_FLOOR unless given)."""
     same = (reference == other) | (np.isnan(reference) & np.isnan(other))
     diff = np.where(same, 0.0, np.abs(other - reference))
     finite = np.where(np.isfinite(reference), reference, np.nan)
@@ -93,13 +102,14 @@ def relative_differences(reference: np.ndarray, other: np.ndarray, strict: bool 
     if strict:
         span = np.where((span > 0) & np.isfinite(span), span, 1.0)
     else:
-        span = np.maximum(span, MAGNITUDE_FLOOR * magnitude)
+        span = np.maximum(span, magnitude_floor * magnitude)
         span = np.where((span >= range_floor) & np.isfinite(span), span, 1.0)
     return np.max(diff, axis=0) / span
 
 
 def rounding_sensitivity(controller: str, params: Mapping[str, Any], dt: float, ticks: np.ndarray,
-                         inputs: np.ndarray, seed: int = 0) -> np.ndarray:
+                         inputs: np.ndarray, seed: int = 0,
+                         magnitude_floor: float = MAGNITUDE_FLOOR) -> np.ndarray:
     """Per column, ``relative_differences`` between the kernel on ``inputs`` and on ``inputs``
     changed by one unit in the last place (relative 2^-52, random sign): how far rounding-level
     differences carry through the controller's own conditioning (the steering torques of
@@ -107,4 +117,5 @@ def rounding_sensitivity(controller: str, params: Mapping[str, Any], dt: float, 
     sign = np.random.default_rng(seed).choice([-1.0, 1.0], size=inputs.shape)
     changed = np.ascontiguousarray(inputs * (1.0 + 2.0**-52 * sign))
     return relative_differences(replay(controller, params, dt, ticks, inputs, True),
-                                replay(controller, params, dt, ticks, changed, True))
+                                replay(controller, params, dt, ticks, changed, True),
+                                magnitude_floor=magnitude_floor)
