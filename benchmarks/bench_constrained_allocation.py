@@ -7,8 +7,10 @@ allocation with everything it needs (for the constrained ones the limit rows and
 binds on the nominal run); ``constrained_tight`` (traction limit 0.0005, below what the start
 needs: the friction rows bind and the shortfall stages 3-4 run every tick, three QPs; the
 worst case). Median and p99 of each in one run, and the constrained cases' median less the
-dissertation's (what the limits and the QPs add). The issue's bars for the constrained
-allocation: median <= 50 us, p99 <= 200 us.
+dissertation's (what the limits and the QPs add). Then the same three with ``compiled =
+true``, each timed as the whole ATC2 tick (``compiled_*_tick_*``: kernel, DAQP and the
+Python between them), which bounds the compiled allocation's cost from above. The issue's
+bars for the constrained allocation: median <= 50 us, p99 <= 200 us.
 
 Solver comparison: every 10th tick of ``constrained`` the stage-1 QP is solved again
 by DAQP from scratch (``daqp.solve``) and by quadprog (Goldfarb-Idnani, no warm start), both
@@ -44,6 +46,9 @@ from controller.parameters import validate_parameters  # noqa: E402
 
 CASES = {"dissertation": {}, "constrained": {"allocation": "constrained"},
          "constrained_tight": {"allocation": "constrained", "traction_limit": 0.0005}}
+COMPILED_CASES = {f"compiled_{case}": {**params, "compiled": True} for case, params in CASES.items()}
+"""The same three on the compiled path, timed as whole ATC2 ticks (the kernel's parts cannot
+be timed apart): the constrained tick is an upper bound of its allocation's cost."""
 
 
 def record(seconds: float, out: Path) -> Path:
@@ -77,6 +82,19 @@ def replay_timed(params: dict, ticks, inputs, on_tick=None) -> np.ndarray:
         if on_tick is not None:
             on_tick(controller, int(tick))
     return np.array(spent[1:]) * 1e-3          # us; the first tick sets up the workspaces
+
+
+def replay_tick_timed(params: dict, ticks, inputs) -> np.ndarray:
+    """us per whole ATC2 tick (``Atc2Controller.step`` and its diagnostics)."""
+    controller = Atc2Controller()
+    controller.reset(validate_parameters("atc2", Atc2Controller.Parameters, params), 1e-3)
+    spent = np.empty(len(ticks))
+    for k, (tick, u) in enumerate(zip(ticks, inputs)):
+        start = time.perf_counter_ns()
+        controller.step(int(tick), u)
+        controller.diagnostic_values()
+        spent[k] = time.perf_counter_ns() - start
+    return spent[1:] * 1e-3
 
 
 def compare_solvers(samples: list) -> dict:
@@ -121,15 +139,22 @@ def main() -> int:
         stages.append(controller.allocation.constrained.diagnostics.stage)
 
     print(f"Allocation per tick over {len(ticks)} replayed ticks of the nominal run (us)")
-    print(f"{'case':<20} {'median':>8} {'p99':>8} {'max':>8}")
+    print(f"{'case':<28} {'median':>8} {'p99':>8} {'max':>8}")
     for case, params in CASES.items():
         us = replay_timed(params, ticks, inputs, {"constrained": sample,
                                                   "constrained_tight": stage}.get(case))
         result[f"{case}_median_us"] = float(np.median(us))
         result[f"{case}_p99_us"] = float(np.percentile(us, 99))
-        print(f"{case:<20} {np.median(us):8.1f} {np.percentile(us, 99):8.1f} {us.max():8.1f}")
+        print(f"{case:<28} {np.median(us):8.1f} {np.percentile(us, 99):8.1f} {us.max():8.1f}")
+    for case, params in COMPILED_CASES.items():
+        us = replay_tick_timed(params, ticks, inputs)
+        result[f"{case}_tick_median_us"] = float(np.median(us))
+        result[f"{case}_tick_p99_us"] = float(np.percentile(us, 99))
+        print(f"{case + ' (tick)':<28} {np.median(us):8.1f} {np.percentile(us, 99):8.1f} {us.max():8.1f}")
     for case in ("constrained", "constrained_tight"):
         result[f"{case}_added_median_us"] = result[f"{case}_median_us"] - result["dissertation_median_us"]
+        result[f"compiled_{case}_added_median_us"] = (result[f"compiled_{case}_tick_median_us"]
+                                                      - result["compiled_dissertation_tick_median_us"])
     result["constrained_tight_stage_counts"] = {str(s): int(n) for s, n in
                                                 zip(*np.unique(stages, return_counts=True))}
     result.update(compare_solvers(samples))
