@@ -29,7 +29,9 @@ condition number of G_a, the allocation residual and the integrator hold flags.
 
 With ``compiled = true`` each tick runs in the numba kernel ``controller.compiled.atc2_kernel``
 (the same equations, commands and diagnostics equal to rounding: ~4e-12 of each signal's
-range over the nominal 200 s); this module stays the reference.
+range over the nominal 200 s), with the constrained allocation too
+(``controller.compiled.constrained_kernel``, DAQP called between two compiled halves; not
+``fdir``); this module stays the reference.
 """
 
 from __future__ import annotations

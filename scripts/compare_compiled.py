@@ -39,16 +39,17 @@ def main() -> int:
     for run in args.runs:
         record = json.loads((run / "run.json").read_text())
         controller = record["scenario"]["controller"]["name"]
-        params = record["scenario"]["controller"]["params"]
+        params = {k: v for k, v in record["scenario"]["controller"]["params"].items()
+                  if k != "compiled"}              # the recording's numpy controller
         dt = record["scenario"]["step_size"]
-        ticks, inputs, recorded = read_run(run / "results.parquet", controller)
+        ticks, inputs, recorded = read_run(run / "results.parquet", controller, params=params)
         n = min(args.check_numpy, len(ticks))
         numpy_out = replay(controller, params, dt, ticks[:n], inputs[:n], compiled=False)
         numpy_identical = numpy_out.tobytes() == recorded[:n].tobytes()
         start = time.perf_counter()
         compiled = replay(controller, params, dt, ticks, inputs, compiled=True)
         seconds = time.perf_counter() - start
-        names = signal_names(controller)[1]
+        names = signal_names(controller, params)[1]
         print(f"{run.name}: {controller} {params} {len(ticks)} ticks; numpy replay bit-identical "
               f"on {n} ticks: {numpy_identical}; compiled replay {seconds:.1f} s")
         for strict in (True, False):

@@ -43,9 +43,15 @@ index  signal                                unit    meaning
 39-44  T_drive[1..6]                         N.m     applied drive torques (observer input)
 ====== ===================================== ======= ===========================================
 
+With ``allocation = "constrained"`` the tick is split at step 4: ``_front_constrained``
+(steps 1-4 and the limit rows), the QP stages in DAQP (``constrained_kernel``), and
+``_back_constrained`` (the allocated forces, then steps 5-6).
+
 Outputs: ``out_commands`` (12,) = T_drive_cmd[1..6], T_steer_cmd[1..6] (N m);
-``out_diagnostics`` (70,) in the order of ``controller/atc2.py`` DIAGNOSTICS.
-Parameters as ``Atc2Controller.reset``; ``solver = "scipy"`` is not compiled (ValueError).
+``out_diagnostics`` (``n_diagnostics``: 70, 105 with the constrained allocation) in the order
+of ``controller/atc2.py`` DIAGNOSTICS, then CONSTRAINED_LAYOUT.
+Parameters as ``Atc2Controller.reset``; ``solver = "scipy"`` and ``fdir`` are not compiled
+(ValueError).
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ from .icr_kernel import IcrKernel
 DT = 1e-3   # s; the step only scales constants, any positive value loads the same code
 KERNELS: dict[str, tuple[Callable[[], object], float]] = {
     "atc2": (lambda: (Atc2Kernel(Atc2Parameters(), DT),
-                      Atc2Kernel(Atc2Parameters(allocation="constrained"), DT)), 60.0),
+                      Atc2Kernel(Atc2Parameters(allocation="constrained"), DT)), 45.0),
     "icr": (lambda: IcrKernel(IcrParameters(), DT), 2.0),
 }
 """Controller name -> (a constructor of its kernel, which loads or compiles its code; the CPU
