@@ -81,7 +81,7 @@ def test_icr_tracking_error_and_integrator_share_follow_from_the_slip_it_must_in
     neglects: the yaw rate moves the wheels at +-w_z |r_i| (up to 20 mm/s beside the 30 mm/s)
     during the 50 of 110 s of the turn, and the bogies redistribute the normal forces.
     Measured: 0.319 and 0.301 mm/s, share 0.460 (phase-wise the RMS differ by up to 16 %)."""
-    from tests.support.nominal_reference import icr_slip_offset, icr_tracking_error
+    from support.nominal_reference import icr_slip_offset, icr_tracking_error
     run = nominal_runs["icr"]
     c = _columns(run, ["ref.v_x", "ref.v_y", "ref.w_z", "v_r[1]", "v_r[2]"])
     dt = float(np.median(np.diff(c["time"])))
@@ -135,7 +135,7 @@ def test_steering_angles_at_the_end_hold_the_rover_across_the_slope(nominal_runs
     angle (measured -57.9 to -63.2 deg); each wheel's end angle is the analytic one for
     the force the allocation gives it (the wheel level (4.55) realizes it in its model, with
     the estimated normal force), within 0.1 deg. Measured within 0.001 deg."""
-    from tests.support.nominal_reference import holding_force, steering_angle_for_force
+    from support.nominal_reference import holding_force, steering_angle_for_force
     delta_star = np.degrees(steering_angle_for_force(holding_force(0.03 * 50.0), 0.03))
     assert delta_star == pytest.approx(-62.64, abs=0.01)            # "about 63 deg"
     assert np.all(np.abs(np.array(nominal_runs["icr"]["end"]["delta_end"]) - delta_star) < 0.1)
