@@ -266,7 +266,14 @@ def test_nominal_scenario_on_terra_completes_with_both_controllers(terra_runs):
     level and kink part (10-60 s: v_x error below 2 mm/s RMS, measured 0.97 mm/s, with its
     integrator carrying the TerRA resistance that its synthesis model lacks); from about 62 s
     a lateral oscillation grows (the modelled longitudinal forces are a quarter of the real
-    ones; see the next test), so no bound is asserted on its slope window."""
+    ones; see the next test), so no bound is asserted on its slope window.
+
+    These error bounds are regression bounds (2-3 times the measurement), not a validation:
+    no reference is derived for TerRA's closed loop. The synthesis soil's analytic slip offset
+    (test_icr_tracking_error_and_integrator_share_follow_from_the_slip_it_must_integrate) has
+    no TerRA counterpart here, since TerRA's traction at a slip depends on its shear length and
+    its bulldozing resistance states (3.41)-(3.66), which the quasi-static balance would have
+    to carry per wheel."""
     for name, outcome in terra_runs.items():
         assert outcome.status == "completed", (name, outcome.reason)
         assert outcome.last_tick == 199_999
@@ -282,7 +289,11 @@ def test_drive_force_observer_keeps_atc2_stable_on_terra(terra_runs):
     real longitudinal forces (the bias reaches 36 N on a rear wheel), the lateral oscillation
     does not appear, and on the slope (90-200 s) v_x and v_y errors stay below 1 mm/s RMS
     (measured 0.39 and 0.41 mm/s; without the observer 31 and 49 mm/s) with integrator shares
-    in x and y below 5 % (measured 1.2 % and 1.4 %, as on the synthesis soil, Figure 5.4a)."""
+    in x and y below 5 % (measured 1.2 % and 1.4 %, as on the synthesis soil, Figure 5.4a).
+    The 5 % share is the synthesis soil's derived bound
+    (test_atc2_tracks_better_than_icr_with_little_integrator), which holds here because the
+    observer hands the wheel level the real longitudinal forces; the 1 mm/s is a regression
+    bound (2.5 times the measurement, see the previous test for why TerRA has no reference)."""
     window = compute_metrics(terra_runs["atc2-observer"].out_dir, (90.0, 200.0))["segments"]["window"]
     assert window["v_x.err_rms"] < 1e-3 and window["v_y.err_rms"] < 1e-3
     assert window["integrator_share.x"] < 0.05 and window["integrator_share.y"] < 0.05
