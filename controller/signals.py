@@ -26,7 +26,7 @@ class Signal:
     description: str = ""
 
     def as_dict(self) -> dict[str, str]:
-        return dataclasses.asdict(self)
+        return {"name": self.name, "unit": self.unit, "description": self.description}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -65,6 +65,9 @@ values = [0.5, 1.0]
 """))
     outcome = run_sweep(sweep, tmp_path / "out", workers=2)
     assert outcome.exit_code == 0 and outcome.cluster["workers"] == 2
+    assert outcome.cluster["pinned"] == "one core per worker"      # zmq runs sleep while waiting
+    again = run_sweep(sweep, tmp_path / "out", workers=2)        # all done: no cluster at all
+    assert again.counts["reused"] == 4 and again.cluster["kind"].startswith("none")
     rows = pd.read_parquet(tmp_path / "out" / "sweep.parquet")
     assert len(rows) == 4 and set(rows.status) == {"completed"}
     assert list(rows.controller) == ["icr", "icr", "atc2", "atc2"]

@@ -13,15 +13,32 @@ values between those buffers and the binary with one call each and no copy.
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import shutil
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import extract
+from fmpy import read_model_description as _read_model_description
+from fmpy.model_description import ModelDescription
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
+
+
+def read_model_description(fmu_path: Path | str) -> ModelDescription:
+    """fmpy's ``read_model_description`` of ``fmu_path``, parsed once per process for each
+    version of the file (its path, size and modification time): 70 ms for RoverPlant's
+    thousands of variables, paid twice per run before (the plant and its start solver).
+    The description is shared: read it, do not change it."""
+    stat = Path(fmu_path).stat()
+    return _parsed_description(str(fmu_path), stat.st_size, stat.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed_description(path: str, size: int, mtime_ns: int) -> ModelDescription:
+    return _read_model_description(path)
 
 class PlantError(RuntimeError):
     """The plant FMU refused a call or produced a non-finite output."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import platform
 import subprocess
@@ -27,14 +28,20 @@ def git_commit() -> dict[str, object]:
 
 
 def package_versions(names: Sequence[str] = PACKAGES) -> dict[str, str | None]:
-    """Python's version and those of the packages ``names`` (None: not installed)."""
+    """Python's version and those of the packages ``names`` (None: not installed), as this
+    process imported them (read once per process: 16 ms)."""
+    return dict(_versions(tuple(names)))
+
+
+@functools.cache
+def _versions(names: tuple[str, ...]) -> tuple[tuple[str, str | None], ...]:
     versions = {"python": platform.python_version()}
     for name in names:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
-    return versions
+    return tuple(versions.items())
 
 
 def provenance(fmu_path: Path, guid: str) -> dict[str, object]:

@@ -55,12 +55,11 @@ from pathlib import Path
 from typing import Mapping
 
 import numpy as np
-from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from controller.rover_level import rpy_matrix  # 0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)
 
-from ..core.plant import _logging_callbacks, extract_with_resources
+from ..core.plant import _logging_callbacks, extract_with_resources, read_model_description
 from ..core.plant_profile import PlantStartError
 
 #: the start parameters this module computes, in the order of the unknowns

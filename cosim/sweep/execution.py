@@ -7,7 +7,9 @@ runs go to an existing cluster (its workers must see ``out_dir`` and the
 project). Before anything is submitted, the plant FMUs are built and each
 controller prepared (e.g. numba's cache of a compiled kernel warmed) here,
 once, and the runs that a previous invocation completed (``run.json``
-completed, same scenario key) are taken as they are.
+completed, same scenario key) are taken as they are; with none left to run, no
+cluster is started. On a ``LocalCluster`` whose runs all wait by sleeping, each
+worker's runs keep to one core (``core_pinning``).
 
 A run that fails is a row with its reason (``cosim.sweep.run_task``). A worker
 that dies (killed, out of memory) loses its run: the scheduler runs it again
@@ -23,13 +25,13 @@ import contextlib
 import dataclasses
 import logging
 import os
-import time
 from pathlib import Path
 from typing import Any, Iterator
 
 from fmus.build import build_fmu
 
 from ..core.orchestrator import prepare_controller
+from .core_pinning import pinnable
 from .run_task import RunTask, completed_row, row, run_task
 from .summary import SweepSummary
 from .sweep_file import Sweep
@@ -37,6 +39,10 @@ from .sweep_file import Sweep
 POLL_S = 0.5             # s, between two updates of the progress bar while no run ends
 CONNECT_TIMEOUT_S = 10   # s, to reach an existing scheduler
 RUNS_DIR = "runs"
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+"""dask's sampling profiler, off in the workers of a LocalCluster: every 10 ms it takes the GIL
+from the plant's loop to read its stack (on: 1.57 times the series' throughput in the runs'
+span, off: 1.63; ``benchmarks/bench_sweep.py``)."""
 
 
 class SchedulerUnreachable(RuntimeError):
@@ -68,13 +74,18 @@ def run_sweep(sweep: Sweep, out_dir: Path, scheduler: str | None = None,
     for config in {r.scenario.controller.model_dump_json(): r.scenario.controller
                    for r in sweep.runs}.values():
         prepare_controller(config)
-    interrupted, cluster = False, {}
-    with _progress_bar(len(sweep.runs), len(summary.rows), progress) as bar:
-        with _client(scheduler, workers) as (client, cluster):
-            try:
-                _execute(client, tasks, summary, bar)
-            except KeyboardInterrupt:
-                interrupted = True
+    interrupted, cluster = False, {"kind": "none (every run was complete)"}
+    if tasks:
+        with _progress_bar(len(sweep.runs), len(summary.rows), progress) as bar:
+            with _client(scheduler, workers) as (client, cluster):
+                if cluster["kind"] == "LocalCluster" and pinnable(
+                        (t.run.scenario for t in tasks), cluster["workers"]):
+                    tasks = [dataclasses.replace(t, pin=True) for t in tasks]
+                    cluster["pinned"] = "one core per worker"
+                try:
+                    _execute(client, tasks, summary, bar)
+                except KeyboardInterrupt:
+                    interrupted = True
     summary.write_record(cluster)
     return SweepOutcome(out_dir, summary.counts(), cluster, interrupted)
 
@@ -96,25 +107,27 @@ def _pending(sweep: Sweep, out_dir: Path, summary: SweepSummary) -> list[RunTask
 def _execute(client, tasks: list[RunTask], summary: SweepSummary, bar) -> None:
     """Submit every task, collect the rows as runs end; on an interrupt cancel the rest.
 
-    A future is released as soon as its row is taken: a worker that dies later then holds
-    no result the scheduler would run again (into a run folder already complete)."""
-    from distributed import as_completed
+    Waits for the next run to end, at most POLL_S between two updates of the bar. A future
+    is released as soon as its row is taken: a worker that dies later then holds no result
+    the scheduler would run again (into a run folder already complete)."""
+    from distributed import wait
     pending = {}
     for task in tasks:
         future = client.submit(run_task, task, key=f"run-{task.run.folder}", pure=False)
         pending[future.key] = (future, task)
-    finished = as_completed([future for future, _ in pending.values()])
     try:
-        while not finished.is_empty():
-            ready = finished.next_batch(block=False) if finished.has_ready() else []
-            for future in ready:
+        while pending:
+            try:
+                done, _ = wait([future for future, _ in pending.values()], timeout=POLL_S,
+                               return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = ()
+            for future in done:
                 _, task = pending.pop(future.key)
                 summary.add(_row(future, task))
                 future.release()
                 bar.update(1)
             _show(bar, summary, client)
-            if not ready:
-                time.sleep(POLL_S)
     except KeyboardInterrupt:
         client.cancel([future for future, _ in pending.values()])
         raise
@@ -142,6 +155,7 @@ def _show(bar, summary: SweepSummary, client) -> None:
 def _client(scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, dict]]:
     """A client of the cluster at ``scheduler``, or of a new ``LocalCluster`` of ``workers``
     single-threaded worker processes (default: one per core); and the cluster's description."""
+    import dask
     from distributed import Client, LocalCluster
     if scheduler is not None:
         try:
@@ -153,8 +167,9 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[tuple[Any, d
             yield client, _described(client, "external")
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with dask.config.set(WORKER_CONFIG), LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client, _described(client, "LocalCluster")
 
 

@@ -27,6 +27,7 @@ from typing import Any
 from ..analysis.metrics import read_record
 from ..core.orchestrator import run_scenario
 from ..core.results import write_run_json
+from .core_pinning import pinned
 from .sweep_file import SweepRun, scenario_key
 
 
@@ -36,14 +37,16 @@ class RunTask:
     fmu: Path
     out_dir: Path               # the run's folder
     scenario_file: str
+    pin: bool = False           # on the core of its worker (``core_pinning``)
 
 
 def run_task(task: RunTask) -> dict[str, Any]:
     """Run ``task`` (in a worker) and return its row."""
     started_at, started = time.time(), time.perf_counter()
     try:
-        outcome = run_scenario(task.run.scenario, task.fmu, task.out_dir,
-                               scenario_file=task.scenario_file)
+        with pinned(_worker_index() if task.pin else None):
+            outcome = run_scenario(task.run.scenario, task.fmu, task.out_dir,
+                                   scenario_file=task.scenario_file)
         status, reason = outcome.status, outcome.reason
     except Exception as err:    # the run could not start; the sweep records why and goes on
         status, reason = "failed", " ".join(f"{type(err).__name__}: {err}".split())
@@ -54,6 +57,16 @@ def run_task(task: RunTask) -> dict[str, Any]:
                              "ended_at": started_at + wall_s}}
         write_run_json(task.out_dir, record)
     return row(task.run, task.out_dir, record, status, reason, wall_s, reused=False)
+
+
+def _worker_index() -> int | None:
+    """The index of the ``LocalCluster`` worker this runs in (its name), None elsewhere."""
+    from distributed import get_worker
+    try:
+        name = get_worker().name
+    except ValueError:          # not in a worker
+        return None
+    return name if isinstance(name, int) else None
 
 
 def completed_row(run: SweepRun, out_dir: Path) -> dict[str, Any] | None:

@@ -217,9 +217,9 @@ def _check_distinct(path: Path, runs: list[SweepRun]) -> None:
 
 def _check_plant_parameters(path: Path, runs: list[SweepRun]) -> None:
     """Every plant parameter a run sets is one of its plant FMU's (built if needed)."""
-    from fmpy import read_model_description
-
     from fmus.build import build_fmu
+
+    from ..core.plant import read_model_description
     known: dict[str, set[str]] = {}
     for run in runs:
         model = run.scenario.plant.model
