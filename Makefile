@@ -19,7 +19,7 @@ fmus: $(INSTALLED)
 	$(BIN)/rover-cosim controller warm
 
 demo: fmus
-	$(BIN)/rover-cosim demo --out results/demo
+	$(BIN)/rover-cosim demo --out results/demo --transport shm
 
 # the browser of the report tests: Debian's chromium and chromium-driver, installed when
 # running as root (apt-get); otherwise those tests are skipped
