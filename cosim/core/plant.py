@@ -29,7 +29,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
 def read_model_description(fmu_path: Path | str) -> ModelDescription:
     """fmpy's ``read_model_description`` of ``fmu_path``, parsed once per process for each
-    version of the file (its path, size and modification time): 70 ms for RoverPlant's
+    version of the file (its path, size and modification time): 70 ms for a rover plant's
     thousands of variables, paid twice per run before (the plant and its start solver).
     The description is shared: read it, do not change it."""
     stat = Path(fmu_path).stat()
