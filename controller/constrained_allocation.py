@@ -22,7 +22,10 @@ u~* = G_a D x (4.40) and the limits lower <= A x <= upper, per tick:
 Where the limits make u~* unreachable, it is met as far as they allow, by priority (yaw
 last, as PX4's sequential desaturation): stage 2 keeps F_x, F_y exact and minimises the
 T_z shortfall; if F_x, F_y cannot both be met either, stage 3 minimises their shortfall and
-stage 4 then the T_z shortfall with F_x, F_y held at what stage 3 reached. A shortfall e
+stage 4 then the T_z shortfall with F_x, F_y held at what stage 3 reached (min-max: and
+the largest usage held at most at stage 3's t_3, n_k . x_i <= t_3, with t itself dropped;
+with t in it, its Hessian entry 1e-8 beside the shortfall's 200 made DAQP declare that
+feasible QP infeasible at nearly every such tick). A shortfall e
 enters the objective as ``SLACK_WEIGHT`` (e / ``SLACK_SCALE``)^2, so each stage is
 lexicographic to about 1e-6 of the shortfall.
 
@@ -80,19 +83,21 @@ class StageQP:
 
     def __init__(self, stage: int, minmax: bool, limits: ForceLimits):
         self.stage, self.minmax = stage, minmax
-        self.n_t, slack, rows_u = int(minmax), SLACKS[stage], ROWS_U[stage]
+        self.capped = minmax and stage == 4      # n_k . x_i <= t_3, the usage of stage 3, no t
+        self.n_t, slack, rows_u = int(minmax and not self.capped), SLACKS[stage], ROWS_U[stage]
         n = N_X + self.n_t + len(slack)
-        self.eps = MINMAX_REGULARIZATION if minmax else 1.0
+        self.eps = MINMAX_REGULARIZATION if self.n_t else 1.0
         self.H = np.zeros((n, n))
         self.H[:N_X, :N_X] = 2.0 * self.eps * np.eye(N_X)                 # eps ||x - x_u||^2
         self.f = np.zeros(n)
-        if minmax:
+        if self.n_t:
             self.H[N_X, N_X], self.f[N_X] = T_REGULARIZATION, 1.0          # + t
         for k in range(len(slack)):                                          # + w (e / scale)^2
             self.H[N_X + self.n_t + k, N_X + self.n_t + k] = 2.0 * SLACK_WEIGHT / SLACK_SCALE**2
         self.m = m = len(limits.kind)
         friction = np.flatnonzero(limits.kind == Limit.FRICTION)
         n_minmax = len(friction) if minmax else 0
+        self.usage_rows = slice(m, m + n_minmax)
         self.u_rows = slice(m + n_minmax, m + n_minmax + len(rows_u))
         self.rows_u = slice(0, len(rows_u))            # F_x, F_y (, T_z)
         self.A = np.zeros((m + n_minmax + len(rows_u), n))
@@ -101,17 +106,20 @@ class StageQP:
         self.A[:m, :N_X] = limits.A                    # the friction rows stay as they are
         self.upper[:m] = np.minimum(limits.upper, INFINITY)
         self.moving = slice(int(friction[-1]) + 1 if len(friction) else 0, m)
-        if minmax:                                                           # n_k . x_i - t <= 0
-            self.A[m:m + n_minmax, :N_X] = limits.A[friction]
-            self.A[m:m + n_minmax, N_X] = -1.0
+        if minmax:                                    # n_k . x_i - t <= 0 (capped: <= t_3)
+            self.A[self.usage_rows, :N_X] = limits.A[friction]
+            self.A[self.usage_rows, N_X] = -1.0 if self.n_t else 0.0
         for k, axis in enumerate(slack):                                     # G_a D x - e = u~*
             self.A[self.u_rows.start + rows_u.index(axis), N_X + self.n_t + k] = -1.0
         self.sense = np.full(len(self.A), INEQUALITY, dtype=np.int32)
         self.sense[self.u_rows] = EQUALITY
 
     def fill(self, x_u: np.ndarray, GD: np.ndarray, target: np.ndarray, limits: ForceLimits) -> None:
-        """This tick's data: x_u (12,), G_a D (3, 12), the targets of u~*'s rows (3,), limits."""
+        """This tick's data: x_u (12,), G_a D (3, 12), the targets of u~*'s rows (3,; with
+        ``capped`` (4,): then the usage cap t_3), limits."""
         moving, u_rows = self.moving, self.u_rows
+        if self.capped:
+            self.upper[self.usage_rows] = target[3]
         np.multiply(x_u, -2.0 * self.eps, out=self.f[:N_X])
         self.A[moving, :N_X] = limits.A[moving]
         np.maximum(limits.lower[moving], -INFINITY, out=self.lower[moving])
@@ -170,6 +178,8 @@ class ConstrainedAllocation:
         if stage == 3:       # F_x, F_y as close as they go; then the yaw with them held
             held = target.copy()
             held[:2] = GD[:2] @ z[:N_X]
+            if self.objective == "minmax":       # and the worst usage no higher than stage 3's
+                held = np.append(held, z[N_X])
             z4, lam4, status4, its = self._run(4, x_u, GD, held, limits, fill)
             iterations += its
             if status4 >= 0:

@@ -84,10 +84,10 @@ def fast_wheels(n: int) -> np.ndarray:
      {"friction", "steering"}),
     ({"allocation": "constrained", "traction_limit": 0.0005}, fast_wheels, {4},
      {"friction", "steering"}),
-    # min-max where F_x, F_y are met (stages 1-2): where they are not, its stage 4 is
-    # feasible or not by rounding (docs/constrained-allocation.md), so the stages differ
     ({"allocation": "constrained", "objective": "minmax"}, synthetic_inputs, {1, 2},
      {"friction", "steering"}),
+    ({"allocation": "constrained", "objective": "minmax"}, fast_wheels, {1, 3, 4},
+     {"drive", "steering"}),
     # the steering rows unbounded (+-inf), nothing binds: the dissertation's forces at rho = 0
     ({"allocation": "constrained", "steering_rate_limit": False, "optimize": False}, fast_wheels,
      {1}, set()),

@@ -110,13 +110,15 @@ def test_binding_friction_limits_agree_with_quadprog_and_hold():
     assert allocation.diagnostics.active[limits.kind == Limit.FRICTION].any()
 
 
-def test_unreachable_push_is_met_as_far_as_the_drives_allow():
+@pytest.mark.parametrize("objective", ["traction", "minmax"])
+def test_unreachable_push_is_met_as_far_as_the_drives_allow(objective):
     """400 N forward at 0.8 rad/s, steering straight: the most the six drives give is
-    6 x 6 N m / r = 288 N; F_y and T_z (zero) stay met, F_x is short by 112 N."""
+    6 x 6 N m / r = 288 N; F_y and T_z (zero) stay met, F_x is short by 112 N. Both
+    objectives reach stage 4, the yaw after F_x and F_y."""
     u = np.array([400.0, 0.0, 0.0])
     F_N = np.full(6, 160.0)
     limits = limits_for(F_N, omega=np.full(6, 0.8))
-    allocation = ConstrainedAllocation("traction")
+    allocation = ConstrainedAllocation(objective)
     F = allocation.solve(unconstrained(u, np.zeros(3), F_N), allocation_matrix(np.zeros(3)), u,
                          F_N, limits)
     most = 6 * drive_torque_range(np.array([0.8]))[1][0] / R
@@ -258,3 +260,28 @@ def test_binding_rows_are_reported_per_wheel_and_kind():
     assert np.flatnonzero(friction).tolist() == [2]
     assert np.flatnonzero(drive).tolist() == [4]
     assert np.flatnonzero(steering).tolist() == [0]
+
+
+@pytest.mark.parametrize("objective", ["traction", "minmax"])
+def test_the_yaw_stage_follows_wherever_the_forces_fall_short(objective):
+    """ATC2 on synthetic sensors whose wheels spin near the drives' no-load rate from tick 200
+    (the drive rows bind, F_x and F_y fall short at 300 of 600 ticks): stage 3 is followed by
+    stage 4, the T_z shortfall with F_x, F_y held, at 299 of those 300 ticks for both
+    objectives (the 300th is decided at rounding: DAQP calls it infeasible). Before the
+    min-max stage 4 held the usage at stage 3's t_3 instead of carrying t, DAQP found it
+    infeasible at all 300."""
+    from controller.atc2 import CONSTRAINED_LAYOUT, DIAGNOSTICS, Atc2Controller
+    from controller.parameters import validate_parameters
+    from test_compiled_constrained import fast_wheels
+    controller = Atc2Controller()
+    controller.reset(validate_parameters("atc2", Atc2Controller.Parameters,
+                                         {"allocation": "constrained", "objective": objective}), 1e-3)
+    stage = len(DIAGNOSTICS) + [s.name for s in CONSTRAINED_LAYOUT.signals].index("atc2.alloc_stage")
+    stages = []
+    for tick, u in enumerate(fast_wheels(600)):
+        controller.step(tick, u)
+        stages.append(controller.diagnostic_values()[stage])
+    stages = np.array(stages)
+    short = np.isin(stages, (3, 4))
+    assert short.sum() == 300
+    assert (stages == 4).sum() >= 0.99 * short.sum()

@@ -101,10 +101,14 @@ def scale(F_N, F_u, G, x_u, GD, d):
 
 
 @numba.njit(cache=True)
-def fill_stage(f, A, lower, upper, eps, moving_start, moving_stop, u_start, n_u, x_u, GD, target,
-               limit_A, limit_lower, limit_upper):
+def fill_stage(f, A, lower, upper, eps, moving_start, moving_stop, u_start, n_u, cap_start,
+               cap_stop, x_u, GD, target, limit_A, limit_lower, limit_upper):
     """``StageQP.fill``: f = -2 eps x_u, the moving limit rows (bounds clipped to
-    +-QP_INFINITY), the rows of u~*'s first ``n_u`` axes G_a D x = target."""
+    +-QP_INFINITY), the rows of u~*'s first ``n_u`` axes G_a D x = target, and the upper
+    bounds of the rows ``cap_start:cap_stop`` (the capped usage rows; none if equal) at
+    target[3]."""
+    for r in range(cap_start, cap_stop):
+        upper[r] = target[3]
     for j in range(12):
         f[j] = x_u[j] * (-2.0 * eps)
     for r in range(moving_start, moving_stop):
@@ -120,9 +124,10 @@ def fill_stage(f, A, lower, upper, eps, moving_start, moving_stop, u_start, n_u,
 
 def fill(qp: StageQP, x_u: np.ndarray, GD: np.ndarray, target: np.ndarray, limits: ForceLimits) -> None:
     """A ``constrained_allocation.Fill``: ``StageQP.fill`` in compiled code."""
+    caps = qp.usage_rows if qp.capped else slice(0, 0)
     fill_stage(qp.f, qp.A, qp.lower, qp.upper, qp.eps, qp.moving.start, qp.moving.stop,
-               qp.u_rows.start, qp.u_rows.stop - qp.u_rows.start, x_u, GD, target,
-               limits.A, limits.lower, limits.upper)
+               qp.u_rows.start, qp.u_rows.stop - qp.u_rows.start, caps.start, caps.stop, x_u, GD,
+               target, limits.A, limits.lower, limits.upper)
 
 
 @numba.njit(cache=True)
