@@ -2,7 +2,8 @@
 
 Invalid ``controller.params`` are refused when the scenario loads (exit 2, before any FMU or
 process starts); a controller failing in ``reset`` refuses the session with its line (exit 2)
-at once, not after the 30 s handshake timeout; one failing in ``step`` aborts the run with its
+at once, not after the 30 s handshake timeout, and so does a controller process that exits
+before it answers; one failing in ``step`` aborts the run with its
 line as the reason (exit 1) and every completed tick kept.
 """
 
@@ -125,6 +126,26 @@ def test_a_controller_failing_in_reset_refuses_the_session_at_once(tmp_path):
         "rover-cosim: error: controller refused the session: controller test-fails-in-reset: "
         f"reset: RuntimeError: {RESET_MESSAGE}"]
     assert seconds < 15              # the handshake timeout is 30 s
+
+
+def test_a_controller_process_that_exits_before_the_handshake_ends_the_start_at_once(tmp_path):
+    """The controller process the run spawns (plain ``cosim.cli``) does not know the test
+    controller that the orchestrator's process registered, and exits with 2 at its start: the
+    run gives up within seconds (the handshake timeout is 30 s) with one line that names the
+    exit code, and run.json says why."""
+    start = time.monotonic()
+    result = subprocess.run([sys.executable, str(FAILING), "run", "scenarios/rig_openloop.toml",
+                             "--controller", "test-fails-in-reset", "--transport", "zmq",
+                             "--stop-time", "1", "--out", str(tmp_path / "run")],
+                            cwd=REPO, capture_output=True, text=True, timeout=60)
+    seconds = time.monotonic() - start
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("rover-cosim: error: controller process ")
+    assert last.endswith("exited with code 2 before it answered the handshake")
+    assert seconds < 15
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["status"] == "aborted" and "exited with code 2" in record["reason"]
 
 
 def test_a_controller_failing_in_step_aborts_the_run_and_keeps_the_completed_ticks(tmp_path):

@@ -266,13 +266,14 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _user_errors() -> tuple[type[Exception], ...]:
+    from ..core.controller_link import ControllerExited
     from ..core.handshake import HandshakeError
     from ..core.plant import PlantParameterError
     from ..core.plant_profile import PlantStartError
     from ..core.scenario import ScenarioError
     from ..core.transport import EndpointInUse
     return (BuildError, ScenarioError, HandshakeError, EndpointInUse, PlantParameterError,
-            PlantStartError)
+            PlantStartError, ControllerExited)
 
 
 def main(argv: list[str] | None = None) -> int:

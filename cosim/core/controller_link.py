@@ -13,8 +13,17 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 from .controller_session import ControllerSession
+from .transport import TransportError, TransportTimeout
+
+PROCESS_CHECK_S = 0.25   # s, how often a wait for the handshake looks whether the controller died
+
+
+class ControllerExited(TransportError):
+    """The spawned controller process ended before it answered the handshake (one line: its
+    pid and exit code; what it printed itself is on stderr above)."""
 
 
 class ControllerLink:
@@ -38,6 +47,22 @@ class ControllerLink:
         except BaseException:        # also Ctrl-C: no controller process is left behind
             self._stop_process()
             raise
+
+    def recv_handshake(self, timeout: float) -> bytes:
+        """The reply to the handshake request within ``timeout`` (s). A spawned controller that
+        exits before it replies ends the wait at once (TransportError naming its exit code),
+        instead of after the whole timeout."""
+        deadline = time.monotonic() + timeout
+        while True:
+            remaining = max(deadline - time.monotonic(), 0.0)
+            try:
+                return self.channel.recv(remaining if self.process is None
+                                         else min(PROCESS_CHECK_S, remaining))
+            except TransportTimeout:
+                if self.process is not None and self.process.poll() is not None:
+                    raise ControllerExited(f"{self.failure()} before it answered the handshake") from None
+                if time.monotonic() >= deadline:
+                    raise
 
     def failure(self) -> str:
         """Why the controller may have stopped answering (for abort messages)."""

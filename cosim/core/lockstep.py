@@ -75,7 +75,7 @@ class Lockstep:
     def _handshake(self, plant_inputs: tuple[Signal, ...]) -> handshake.ControllerPorts:
         c = self.scenario.controller
         self.link.channel.send(handshake.request(c.name, c.params, self.dt, self.sensors, plant_inputs))
-        ports = handshake.parse_reply(self.link.channel.recv(HANDSHAKE_TIMEOUT_S))
+        ports = handshake.parse_reply(self.link.recv_handshake(HANDSHAKE_TIMEOUT_S))
         handshake.check_ports(ports, self.sensors, plant_inputs)
         return ports
 
