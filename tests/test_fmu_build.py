@@ -5,9 +5,11 @@ from __future__ import annotations
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
+import shutil
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fmus import toolchain
@@ -249,3 +251,111 @@ def test_the_gcc_call_does_not_hide_warnings(tmp_path, monkeypatch):
     with pytest.raises(BuildError, match=r"(?s)Decay\.mo:1: .*\[-Werror=int-conversion\]"):
         build_fmu("Decay", source_dir=write_sources(tmp_path, {"Decay.mo": DECAY}),
                   out_dir=tmp_path / "out")
+
+
+# --- reduced passes: each evaluation runs only the statements it needs ------------------
+
+REDUCED = """model Reduced "A damped oscillator driven by an input force, with output-only energy and power"
+  parameter Real k(unit="N/m") = 4 "Stiffness per unit mass";
+  parameter Real d(unit="N.s/m") = 0.4 "Damping per unit mass";
+  input Real F(unit="N", start = 0) "Force per unit mass";
+  output Real energy_out(unit="J") "Energy per unit mass";
+  output Real power_out(unit="W") "Power of the force per unit mass";
+  Real x(unit="m", start = 1, fixed = true) "Position";
+  Real v(unit="m/s", start = 0, fixed = true) "Velocity";
+  Real spring(unit="N") "Spring force: the states only";
+  Real total(unit="N") "Total force: states and input";
+  Real energy(unit="J") "Energy: read by no derivative";
+  Real power(unit="W") "Power of the force: input, read by no derivative";
+equation
+  spring = -k*x;
+  total = spring - d*v + F;
+  der(x) = 1.0*v;
+  der(v) = 1.0*total;
+  energy = 0.5*k*x^2 + 0.5*v^2;
+  power = F*v;
+  energy_out = 1.0*energy;
+  power_out = 1.0*power;
+end Reduced;
+"""
+
+
+def _unreduced(c_source: str, input_vrs: frozenset[int]):
+    """What the build did before the reduced passes: a full pass at every evaluation but
+    the RK4 stages k2..k4, and rumoca's second pass after the derivatives."""
+    from fmus.rumoca_0_9_13.reduced_passes import ReducedPasses, _fallback_functions
+    return ReducedPasses(_fallback_functions(), -1, -1, -1, False, True, "unreduced (test)")
+
+
+def _trajectory(fmu: Path, forces: np.ndarray, stiffness_change: tuple[int, float]) -> np.ndarray:
+    """Every variable after each 1 ms step with the force ``forces[tick]``; at tick
+    ``stiffness_change[0]`` the parameter k is set to ``stiffness_change[1]``."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    description = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    every = sorted(vr.values())
+    unzipped = extract(str(fmu))
+    fmu_slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped,
+                          modelIdentifier="Reduced", instanceName="reduced")
+    fmu_slave.instantiate()
+    fmu_slave.setupExperiment(startTime=0.0)
+    fmu_slave.setReal([vr["cosim.substep"]], [5e-4])
+    fmu_slave.enterInitializationMode()
+    fmu_slave.exitInitializationMode()
+    rows = []
+    for tick, force in enumerate(forces):
+        if tick == stiffness_change[0]:
+            fmu_slave.setReal([vr["k"]], [stiffness_change[1]])
+        fmu_slave.setReal([vr["F"]], [float(force)])
+        fmu_slave.doStep(currentCommunicationPoint=tick * 1e-3, communicationStepSize=1e-3)
+        rows.append(fmu_slave.getReal(every))
+    fmu_slave.terminate()
+    fmu_slave.freeInstance()
+    shutil.rmtree(unzipped, ignore_errors=True)
+    return np.array(rows)
+
+
+def test_reduced_passes_give_the_values_of_full_passes_bit_for_bit(tmp_path, monkeypatch):
+    """Reduced has 6 statements in compute_algebraics; the derivatives read spring and
+    total (the stage pass), of which only total depends on the input (the input pass).
+    Driven by a random force, with k changed mid-run (a parameter: the next step may not
+    use the input pass), every variable after every step equals, bit for bit, that of
+    the same model built without reduced passes."""
+    from fmus import build
+    sources = write_sources(tmp_path / "src", {"Reduced.mo": REDUCED})
+    reduced = build_fmu("Reduced", source_dir=sources, out_dir=tmp_path / "reduced")
+    with zipfile.ZipFile(reduced) as archive:
+        c_text = archive.read("sources/Reduced_fmu.c").decode()
+    assert "compute_algebraics: 6 statements, stage pass 2, input pass 1 */" in c_text
+    assert "#define COSIM_REDUCED_PASSES 1" in c_text and "#define COSIM_TRAILING_PASS 0" in c_text
+    monkeypatch.setattr(build, "reduced_passes", _unreduced)
+    full = build_fmu("Reduced", source_dir=sources, out_dir=tmp_path / "full")
+    with zipfile.ZipFile(full) as archive:
+        assert "#define COSIM_REDUCED_PASSES 0" in archive.read("sources/Reduced_fmu.c").decode()
+    forces = np.random.default_rng(3).normal(0.0, 2.0, 3000)
+    a = _trajectory(reduced, forces, (1500, 9.0))
+    b = _trajectory(full, forces, (1500, 9.0))
+    assert np.all(np.abs(a[:, 0]) > 0) and a.shape[1] >= 12
+    assert a.tobytes() == b.tobytes()
+    # the change of k is felt: the trajectory differs from one without it
+    assert _trajectory(reduced, forces, (-1, 0.0)).tobytes() != a.tobytes()
+
+
+def test_reduced_passes_fall_back_to_the_full_pass_on_code_they_do_not_cover(tmp_path):
+    """A line of compute_algebraics that is no statement, store or declaration (here a
+    loop), or a model with event indicators: every pass is the full one, and the
+    build's comment says why."""
+    from fmus.rumoca_0_9_13.compile import compile_model
+    from fmus.rumoca_0_9_13.reduced_passes import reduced_passes
+    from fmus.sources import CompilationUnit
+    unit = CompilationUnit.from_directory(write_sources(tmp_path, {"Reduced.mo": REDUCED}))
+    c_source = compile_model(unit, "Reduced").c_source
+    assert reduced_passes(c_source, frozenset()).reduced
+    marker = "    /* Evaluate algebraic variables"
+    looped = c_source.replace(marker, "    for (int i = 0; i < 1; i++) { }\n" + marker, 1)
+    passes = reduced_passes(looped, frozenset())
+    assert not passes.reduced and "does not recognize" in passes.fallback
+    assert "compute_algebraics_stage(ModelInstance* m) { compute_algebraics(m); }" in passes.c_functions
+    events = c_source.replace("#define N_EVENT_INDICATORS 0", "#define N_EVENT_INDICATORS 1", 1)
+    assert "N_EVENT_INDICATORS > 0" in reduced_passes(events, frozenset()).fallback

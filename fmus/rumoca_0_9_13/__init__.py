@@ -22,6 +22,11 @@ needs these workarounds (each module's docstring has the details):
 ``evaluation_order``
     rumoca's ``compute_algebraics`` is not always in dependency order; the
     passes that make every value the derivatives read fresh are counted.
+``reduced_passes``
+    most derivative evaluations need fewer statements than a full pass: the
+    stage pass (what the derivatives read) and the input pass (what depends
+    on the inputs, after only they changed) are derived from
+    ``compute_algebraics``; results stay bit-identical.
 ``c_patches``
     text patches of the generated C (each raises BuildError if its pattern no
     longer matches) and the entry points the runtime renames and replaces.

@@ -37,14 +37,35 @@ _OUTPUT_PASS = ("    /* Re-compute algebraics after derivatives (resolves deriva
                 "    /* Outputs may depend on algebraics, including array-valued function projections. */\n"
                 "    compute_outputs(m);\n")
 
-STAGE_SKIPS_OUTPUTS = CPatch(
-    "stage-skips-outputs", _OUTPUT_PASS,
-    "    if (!cosim_stage_only) {\n" + _OUTPUT_PASS + "    }\n")
-"""rumoca's compute_derivatives ends with an algebraic pass and the outputs; the RK4
-stages k2..k4 need neither (the runtime sets ``cosim_stage_only`` for them), which
-saves about a third of an evaluation."""
+FULL_PASS_OUTPUTS = CPatch(
+    "full-pass-outputs", _OUTPUT_PASS,
+    "    if (cosim_pass == COSIM_PASS_FULL) {\n"
+    "#if COSIM_TRAILING_PASS\n"
+    "    compute_algebraics(m);\n"
+    "#endif\n"
+    "    compute_outputs(m);\n"
+    "    }\n")
+"""rumoca's compute_derivatives ends with a second algebraic pass and the outputs. Only a
+full pass (``cosim_pass``, set by the runtime) computes the outputs; the second pass
+stays only where a statement reads a derivative (``COSIM_TRAILING_PASS``,
+``reduced_passes``), since elsewhere it gives every value again unchanged."""
 
-PATCHES = (STAGE_SKIPS_OUTPUTS,)
+PASS_BY_KIND = CPatch(
+    "pass-by-kind",
+    "    /* Compute algebraics first (derivatives may depend on them) */\n"
+    "    compute_algebraics(m);\n",
+    "    /* Compute algebraics first (derivatives may depend on them) */\n"
+    "    cosim_algebraics(m);\n")
+"""compute_derivatives' first algebraic pass is the one ``cosim_pass`` asks for: full,
+stage or input (``reduced_passes``)."""
+
+DECLARE_PASS_DISPATCH = CPatch(
+    "declare-pass-dispatch", "static void compute_algebraics(ModelInstance* m);\n",
+    "static void compute_algebraics(ModelInstance* m);\n"
+    "static void cosim_algebraics(ModelInstance* m);\n")
+"""The dispatch ``cosim_algebraics`` is defined after rumoca's C file (in ``<Model>_fmu.c``)."""
+
+PATCHES = (FULL_PASS_OUTPUTS, PASS_BY_KIND, DECLARE_PASS_DISPATCH)
 """The patches applied to every model's C code, in order."""
 
 

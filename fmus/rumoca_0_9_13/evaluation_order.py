@@ -21,7 +21,7 @@ from ..build_error import BuildError
 MAX_PASSES = 8
 
 
-def _function_body(c_source: str, name: str) -> str:
+def function_body(c_source: str, name: str) -> str:
     start = c_source.index(f"static void {name}(ModelInstance* m) {{")
     return c_source[start:c_source.index("\n}\n", start)]
 
@@ -29,7 +29,7 @@ def _function_body(c_source: str, name: str) -> str:
 def _assignments(c_source: str) -> tuple[list[tuple[str, set[str]]], set[str], set[str]]:
     """The assignments of ``compute_algebraics`` in order, with the variables each reads,
     and the sets of local algebraics and outputs."""
-    body = _function_body(c_source, "compute_algebraics")
+    body = function_body(c_source, "compute_algebraics")
     local = set(re.findall(r"^\s+double (\w+) = m->y\[\d+\];", body, re.M))
     outputs = set(re.findall(r"^\s+double (\w+) = m->w\[\d+\];", body, re.M))
     statements = []
@@ -46,11 +46,11 @@ def _derivative_reads(c_source: str, local: set[str], outputs: set[str]) -> set[
     """The algebraics the derivative code reads (by slot), as names."""
     n_states = int(re.search(r"#define N_STATES\s+(\d+)", c_source).group(1))
     n_local = int(re.search(r"#define N_ALGEBRAICS\s+(\d+)", c_source).group(1))
-    body = _function_body(c_source, "compute_algebraics")
+    body = function_body(c_source, "compute_algebraics")
     by_slot = {int(k): n for n, k in re.findall(r"^\s+double (\w+) = m->y\[(\d+)\];", body, re.M)}
     by_slot |= {n_local + int(k): n for n, k in re.findall(r"^\s+double (\w+) = m->w\[(\d+)\];", body, re.M)}
     slots = {int(k) - n_states for k in re.findall(
-        r"__rumoca_solve_y\(m, (\d+)\)", _function_body(c_source, "compute_derivatives"))}
+        r"__rumoca_solve_y\(m, (\d+)\)", function_body(c_source, "compute_derivatives"))}
     return {by_slot[k] for k in slots if k >= 0 and k in by_slot} | local
 
 

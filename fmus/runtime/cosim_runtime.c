@@ -11,7 +11,10 @@
  *                     sub-step that is the FMU parameter `cosim.substep`;
  *                     events (state events at sub-step ends, time events
  *                     exactly) are handled with rumoca's own Model Exchange
- *                     event machinery (rumoca: none in Co-Simulation).
+ *                     event machinery (rumoca: none in Co-Simulation). Each
+ *                     derivative evaluation runs the algebraic pass it needs
+ *                     (cosim_pass, fmus/rumoca_0_9_13/reduced_passes.py): a full
+ *                     pass with the outputs only at the step's end.
  *   fmi2ExitInitializationMode
  *                     refuses a parameter outside its declared min/max, or an
  *                     Integer one that is not a whole number (table
@@ -57,6 +60,8 @@ typedef struct {
     double substep;        /* maximum RK4 sub-step (s), FMU parameter cosim.substep */
     double x0[N_STATES > 0 ? N_STATES : 1];
     double k_sum[N_STATES > 0 ? N_STATES : 1];
+    int inputs_only;       /* 1 while every algebraic holds the value of the last full pass, at
+                              the current time and states, but for the inputs set since */
     fmi2Boolean next_event_defined;
     double next_event_time;
     const fmi2CallbackFunctions* callbacks;
@@ -131,6 +136,7 @@ FMI2_EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     ci->model.state = modelInstantiated;
     ci->substep = COSIM_DEFAULT_SUBSTEP;
     ci->next_event_defined = 0;
+    ci->inputs_only = 0;
     return fmi2OK;
 }
 
@@ -163,6 +169,7 @@ FMI2_EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[
             }
             ci->substep = value[i];
         } else {
+            if (!cosim_sets_input(vr[i])) ci->inputs_only = 0;
             fmi2Status s = rumoca_fmi2SetReal(c, &vr[i], 1, &value[i]);
             if (s != fmi2OK) return s;
         }
@@ -295,10 +302,18 @@ FMI2_EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     return s;
 }
 
-/* Set time and states, evaluate the derivatives into m->xdot; with stage_only
- * (RK4 stages k2..k4) rumoca's trailing algebraic pass and outputs are skipped;
- * soil says what the soil grid does. */
-static void cosim_eval(CosimInstance* ci, double t, const double* x, int stage_only,
+/* A sub-step end whose outputs nobody reads (the step goes on), and the step's first
+ * evaluation: a stage pass where the build could reduce it, else a full one. */
+#if COSIM_REDUCED_PASSES
+#define COSIM_PASS_INNER COSIM_PASS_STAGE
+#else
+#define COSIM_PASS_INNER COSIM_PASS_FULL
+#endif
+
+/* Set time and states, evaluate the derivatives into m->xdot with the algebraic pass
+ * `pass` (COSIM_PASS_*: only a full one computes the outputs); soil says what the soil
+ * grid does. */
+static void cosim_eval(CosimInstance* ci, double t, const double* x, int pass,
                        CosimSoilCall soil) {
     ModelInstance* m = &ci->model;
 #if N_STATES > 0
@@ -306,15 +321,16 @@ static void cosim_eval(CosimInstance* ci, double t, const double* x, int stage_o
 #endif
     m->time = t;
     m->dirty_values = 1;
-    cosim_stage_only = stage_only;
+    cosim_pass = pass;
     cosim_derivatives(ci, soil);
-    cosim_stage_only = 0;
+    cosim_pass = COSIM_PASS_FULL;
 }
 
 /* One classic RK4 step of length h from (t, m->x). On entry m->xdot must hold
- * the derivatives at (t, m->x) (k1); on exit m->x, m->xdot and the outputs are
- * those of t + h, so the next sub-step reuses them as its k1. */
-static void cosim_rk4_step(CosimInstance* ci, double t, double h) {
+ * the derivatives at (t, m->x) (k1); on exit m->x and m->xdot are those of t + h,
+ * so the next sub-step reuses them as its k1; the end's pass is `end_pass` (full:
+ * the outputs too). */
+static void cosim_rk4_step(CosimInstance* ci, double t, double h, int end_pass) {
     ModelInstance* m = &ci->model;
 #if N_STATES > 0
     double stage[N_STATES];
@@ -323,23 +339,23 @@ static void cosim_rk4_step(CosimInstance* ci, double t, double h) {
         ci->k_sum[i] = m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(ci, t + 0.5 * h, stage, 1, COSIM_SOIL_STAGE);   /* k2 */
+    cosim_eval(ci, t + 0.5 * h, stage, COSIM_PASS_STAGE, COSIM_SOIL_STAGE);   /* k2 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + 0.5 * h * m->xdot[i];
     }
-    cosim_eval(ci, t + 0.5 * h, stage, 1, COSIM_SOIL_STAGE);   /* k3 */
+    cosim_eval(ci, t + 0.5 * h, stage, COSIM_PASS_STAGE, COSIM_SOIL_STAGE);   /* k3 */
     for (int i = 0; i < N_STATES; i++) {
         ci->k_sum[i] += 2.0 * m->xdot[i];
         stage[i] = ci->x0[i] + h * m->xdot[i];
     }
-    cosim_eval(ci, t + h, stage, 1, COSIM_SOIL_STAGE);         /* k4 */
+    cosim_eval(ci, t + h, stage, COSIM_PASS_STAGE, COSIM_SOIL_STAGE);         /* k4 */
     for (int i = 0; i < N_STATES; i++) {
         stage[i] = ci->x0[i] + h / 6.0 * (ci->k_sum[i] + m->xdot[i]);
     }
-    cosim_eval(ci, t + h, stage, 0, COSIM_SOIL_COMMIT);
+    cosim_eval(ci, t + h, stage, end_pass, COSIM_SOIL_COMMIT);
 #else
-    cosim_eval(ci, t + h, m->x, 0, COSIM_SOIL_COMMIT);
+    cosim_eval(ci, t + h, m->x, end_pass, COSIM_SOIL_COMMIT);
 #endif
 }
 
@@ -360,18 +376,22 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
     const long n_sub = (long)ceil(step / ci->substep - 1e-9);
     const double h = step / (double)n_sub;
     double t = t_start;
-    cosim_eval(ci, t, ci->model.x, 0, COSIM_SOIL_KEEP);   /* inputs may have changed since the last step */
+    /* Inputs may have changed since the last step: if nothing else did, the input pass
+     * recomputes what depends on them (and on the time). */
+    int first = COSIM_REDUCED_PASSES && ci->inputs_only ? COSIM_PASS_INPUTS : COSIM_PASS_INNER;
+    ci->inputs_only = 0;
+    cosim_eval(ci, t, ci->model.x, first, COSIM_SOIL_KEEP);
     for (long k = 0; k < n_sub; k++) {
         double t_next = (k == n_sub - 1) ? t_end : t_start + (double)(k + 1) * h;
         int time_event = ci->next_event_defined && ci->next_event_time <= t_next
                          && ci->next_event_time > t;
         if (time_event) {
             /* Split the sub-step so a time event is met exactly. */
-            cosim_rk4_step(ci, t, ci->next_event_time - t);
+            cosim_rk4_step(ci, t, ci->next_event_time - t, COSIM_PASS_FULL);
             t = ci->next_event_time;
             if (cosim_event_iteration(ci) != fmi2OK) return fmi2Error;
         }
-        cosim_rk4_step(ci, t, t_next - t);
+        cosim_rk4_step(ci, t, t_next - t, k == n_sub - 1 ? COSIM_PASS_FULL : COSIM_PASS_INNER);
         t = t_next;
         fmi2Boolean enter_event = 0, terminate = 0;
         rumoca_fmi2CompletedIntegratorStep(c, 1, &enter_event, &terminate);
@@ -388,6 +408,7 @@ FMI2_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t_start, fmi2Real st
 #endif
     }
     ci->model.time = t_end;
+    ci->inputs_only = 1;   /* the last evaluation was a full pass at (t_end, x) */
     return fmi2OK;
 }
 
