@@ -99,9 +99,13 @@ class FmuPlant:
                              f"{'; '.join(self._log) or 'fmi2ExitInitializationMode returned an error'}"
                              ) from None
         # The per-tick calls go to the binary directly: fmpy's wrappers convert
-        # to and from Python lists on every call (about 3x the cost here).
+        # to and from Python lists on every call (about 3x the cost here). Getting and
+        # setting reals go through functions without argument types, called with
+        # prebuilt ctypes arguments (fmpy's argument types cost ~0.5 us a call).
         dll, self._component = self._fmu.dll, self._fmu.component
-        self._get_real, self._set_real, self._do_step = dll.fmi2GetReal, dll.fmi2SetReal, dll.fmi2DoStep
+        self._do_step = dll.fmi2DoStep
+        self._get_real, self._set_real = _untyped(dll, "fmi2GetReal"), _untyped(dll, "fmi2SetReal")
+        self._component_arg = ctypes.c_void_p(self._component)
 
     def _check_parameters(self, parameters: dict[str, float]) -> None:
         unknown = sorted(set(parameters) - set(self.parameter_names))
@@ -125,7 +129,7 @@ class FmuPlant:
     def read_outputs(self) -> None:
         """Read the output port into its buffer; PlantError if any value is not finite."""
         port = self._outputs
-        if self._get_real(self._component, port.vrs, port.n, port.buffer) != 0:
+        if self._get_real(self._component_arg, *port.arguments) != 0:
             raise PlantError("fmi2GetReal failed on the outputs")
         if not math.isfinite(port.values.dot(port.zeros)):  # 0 * inf and 0 * nan are nan
             bad = [n for n, v in zip(self.output_names, port.values) if not np.isfinite(v)]
@@ -135,7 +139,7 @@ class FmuPlant:
         """The input port, in ``input_names`` order."""
         port = self._inputs
         port.values[:] = values
-        if self._set_real(self._component, port.vrs, port.n, port.buffer) != 0:
+        if self._set_real(self._component_arg, *port.arguments) != 0:
             raise PlantError("fmi2SetReal failed on the inputs")
 
     def bind_commands(self, names: Sequence[str], values: np.ndarray) -> None:
@@ -146,7 +150,7 @@ class FmuPlant:
     def write_commands(self) -> None:
         """Set the inputs bound by ``bind_commands`` from their buffer."""
         port = self._commands
-        if self._set_real(self._component, port.vrs, port.n, port.buffer) != 0:
+        if self._set_real(self._component_arg, *port.arguments) != 0:
             raise PlantError("fmi2SetReal failed on the inputs")
 
     def step(self, tick: int) -> None:
@@ -190,6 +194,14 @@ class FmuPlant:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _untyped(dll: ctypes.CDLL, name: str) -> ctypes._CFuncPtr:
+    """The function ``name`` of the loaded binary ``dll`` without argument types (returning
+    an ``int``): a fresh handle of the same library, whose functions fmpy has not typed."""
+    function = getattr(ctypes.CDLL(dll._name), name)
+    function.restype = ctypes.c_int
+    return function
 
 
 def extract_with_resources(fmu_path: Path, resources: Mapping[str, bytes] | None = None) -> str:
@@ -239,4 +251,7 @@ class _RealPort:
             raise ValueError(f"a port buffer must be {self.n} contiguous native float64 values")
         self.values = values
         self.buffer = values.ctypes.data_as(ctypes.POINTER(fmi2Real))
+        # (vr, nvr, value) of fmi2GetReal / fmi2SetReal, as ctypes objects built once
+        self.arguments = (ctypes.cast(self.vrs, ctypes.c_void_p), ctypes.c_size_t(self.n),
+                          ctypes.cast(self.buffer, ctypes.c_void_p))
         self.zeros = np.zeros(self.n)
