@@ -251,13 +251,23 @@ def _write_build_info(staging: Path, model: str, key: str) -> None:
 
 
 def _zip(staging: Path, fmu_path: Path) -> None:
+    """Zip ``staging`` into a file of its own beside ``fmu_path``, then rename it into place:
+    builds of the same model running at once (a sweep's workers) each write their own file,
+    and a reader sees a whole FMU, the old or the new."""
     fmu_path.parent.mkdir(parents=True, exist_ok=True)
-    partial = fmu_path.with_suffix(".fmu.partial")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-        for path in sorted(staging.rglob("*")):
-            if path.is_file():
-                archive.write(path, path.relative_to(staging).as_posix())
-    partial.replace(fmu_path)
+    with tempfile.NamedTemporaryFile(dir=fmu_path.parent, prefix=f".{fmu_path.name}.",
+                                     suffix=".partial", delete=False) as file:
+        partial = Path(file.name)
+    partial.chmod(0o644)
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            for path in sorted(staging.rglob("*")):
+                if path.is_file():
+                    archive.write(path, path.relative_to(staging).as_posix())
+        partial.replace(fmu_path)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
 
 
 def _validate(fmu_path: Path) -> None:

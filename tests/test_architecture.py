@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from cosim.core.controller_link import ControllerLink
 from cosim.core.lockstep import Lockstep
@@ -89,6 +90,26 @@ class FailsAtTick:
 
     def end(self, status, reason, last_tick):
         pass
+
+
+class FailsAtEnd(FailsAtTick):
+    def end(self, status, reason, last_tick):
+        raise OSError("progress bar: stderr is gone")
+
+
+def test_an_observer_that_fails_at_the_end_does_not_keep_the_others_from_it(single_wheel_rig_fmu):
+    """The first observer's end raises: the one after it is still told the end (it would close
+    the results file), and the error then propagates."""
+    scenario = load_scenario(RIG, ["duration=0.02"])
+    recorder = Recorder()
+    with FmuPlant(single_wheel_rig_fmu, scenario.step_size, scenario.plant.parameters) as plant:
+        link = ControllerLink("inproc", scenario.controller.name)
+        try:
+            with pytest.raises(OSError, match="stderr is gone"):
+                Lockstep(scenario, plant, link).run([FailsAtEnd(-1), recorder])
+        finally:
+            link.close()
+    assert recorder.ended == ("completed", "", 19) and len(recorder.ticks) == 20
 
 
 def test_a_run_interrupted_part_way_tells_the_observers(single_wheel_rig_fmu):

@@ -91,6 +91,39 @@ def test_rebuild_only_when_the_sources_change(tmp_path):
         assert fmu_guid(fmu) in archive.read("resources/build-info.json").decode()
 
 
+def test_builds_of_one_model_at_once_each_leave_a_whole_fmu(tmp_path, monkeypatch):
+    """Two builds of the same model into the same folder at the same time (a sweep's
+    workers), made to write their archives at the same moment: both succeed, the FMU is
+    whole, and no partial file is left behind."""
+    import threading
+    from fmus import build
+    sources = write_sources(tmp_path / "src", {"Decay.mo": DECAY})
+    both_writing = threading.Barrier(2, timeout=60)
+
+    class MeetingZipFile(zipfile.ZipFile):
+        def close(self):
+            if self.mode == "w":
+                both_writing.wait()
+            super().close()
+    monkeypatch.setattr(build.zipfile, "ZipFile", MeetingZipFile)
+    errors: list[BaseException] = []
+
+    def build_decay():
+        try:
+            build_fmu("Decay", source_dir=sources, out_dir=tmp_path / "out", force=True)
+        except BaseException as err:
+            errors.append(err)
+    threads = [threading.Thread(target=build_decay) for _ in range(2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == []
+    with zipfile.ZipFile(tmp_path / "out" / "Decay.fmu") as archive:
+        assert archive.testzip() is None and "modelDescription.xml" in archive.namelist()
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["Decay.fmu"]
+
+
 def test_project_fmus_carry_sources_and_build_info(single_wheel_rig_fmu):
     with zipfile.ZipFile(single_wheel_rig_fmu) as archive:
         names = set(archive.namelist())

@@ -8,7 +8,9 @@ application saw a request, so lost or duplicate deliveries are visible.
 
 Timeouts are generous and nothing asserts speed: these machines are shared
 and have 2 cores. The only upper bound is the one the contract promises: a
-TransportTimeout within ``timeout + 0.5 s`` once the peer is gone.
+TransportTimeout within ``timeout + 0.5 s`` once the peer is gone, beyond
+what the machine adds to a plain ``time.sleep`` of the timeout at that moment
+(``sleep_overshoot``: under a load of 6 a 1 s wait measured 1.8-2.4 s).
 """
 
 from __future__ import annotations
@@ -158,6 +160,14 @@ def test_round_trips_arrive_exactly_once_and_in_order(kind):
         assert not Path(parsed.path).exists(), "the ipc socket file must be gone after close"
 
 
+def sleep_overshoot(seconds: float) -> float:
+    """How much longer than ``seconds`` a plain ``time.sleep(seconds)`` takes now: the delay
+    that the machine's load, not the transport, adds to a wait of that length."""
+    start = time.perf_counter()
+    time.sleep(seconds)
+    return max(time.perf_counter() - start - seconds, 0.0)
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_connect_side_times_out_when_the_peer_is_killed(kind):
     endpoint = endpoint_for(kind)
@@ -171,7 +181,7 @@ def test_connect_side_times_out_when_the_peer_is_killed(kind):
             with pytest.raises(TransportTimeout, match=re.escape(endpoint)):
                 channel.recv(timeout)
             elapsed = time.perf_counter() - start
-            assert timeout - 0.01 <= elapsed < timeout + 0.5, elapsed
+            assert timeout - 0.01 <= elapsed < timeout + 0.5 + sleep_overshoot(timeout), elapsed
         with pytest.raises(TransportError, match="out of turn"):
             channel.send(b"a second request before the first was answered")
 
@@ -184,7 +194,7 @@ def test_connect_side_times_out_when_nobody_listens(kind):
         start = time.perf_counter()
         with pytest.raises(TransportTimeout):
             channel.recv(0.5)
-        assert time.perf_counter() - start < 0.5 + 0.5
+        assert time.perf_counter() - start < 0.5 + 0.5 + sleep_overshoot(0.5)
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -193,7 +203,7 @@ def test_listen_side_times_out_without_requests(kind):
         start = time.perf_counter()
         with pytest.raises(TransportTimeout, match="no request"):
             channel.recv(0.3)
-        assert 0.29 <= time.perf_counter() - start < 0.3 + 0.5
+        assert 0.29 <= time.perf_counter() - start < 0.3 + 0.5 + sleep_overshoot(0.3)
 
 
 @pytest.mark.parametrize("kind", ["zmq", "zmq-ipc", "udp", "shm"])

@@ -114,8 +114,7 @@ class Lockstep:
         except (KeyboardInterrupt, FrameError, ControllerFailed, PlantError, TransportError) as err:
             reason = self._abort_reason(err, tick)
         finally:
-            for observer in started:
-                observer.end(status, reason, last)
+            _tell_the_end(started, status, reason, last)
         return status, reason, last
 
     def _abort_reason(self, err: BaseException, tick: int) -> str:
@@ -131,3 +130,17 @@ class Lockstep:
     def _end_session(self) -> None:
         self.link.channel.send(END_OF_RUN)
         self.link.channel.recv(self.scenario.bus.timeout)
+
+
+def _tell_the_end(observers: Sequence[LoopObserver], status: str, reason: str, last: int) -> None:
+    """``end`` to every observer, also when one of them raises (a failing progress bar must not
+    keep the result writer from closing its file); the first such exception is raised after
+    all were told."""
+    failure: BaseException | None = None
+    for observer in observers:
+        try:
+            observer.end(status, reason, last)
+        except BaseException as err:    # also KeyboardInterrupt: the others still close
+            failure = failure or err
+    if failure is not None:
+        raise failure

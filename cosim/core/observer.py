@@ -11,7 +11,9 @@ order:
   the next, so copy what you keep), the plant's ``doStep`` with the commanded
   inputs, the bus round trip and the controller side's own time (ns);
 * ``end(status, reason, last_tick)`` once when the loop stops, also when it
-  fails part-way (status ``aborted``, the reason, the last completed tick).
+  fails part-way (status ``aborted``, the reason, the last completed tick);
+  every observer that started is told, also when one before it raises (the
+  loop raises the first such error after all were told).
 
 The per-tick methods are bound once before the first tick; an observer keeps
 ``tick`` short, as it runs inside every tick of the lockstep.
