@@ -361,6 +361,10 @@ def test_reduced_passes_give_the_values_of_full_passes_bit_for_bit(tmp_path, mon
     with zipfile.ZipFile(reduced) as archive:
         c_text = archive.read("sources/Reduced_fmu.c").decode()
     assert "compute_algebraics: 6 statements, stage pass 2, input pass 1 */" in c_text
+    stage = c_text[c_text.index("static void compute_algebraics_stage("):]
+    stage = stage[:stage.index("\n}\n")]
+    assert "spring = " in stage and "= spring;" not in stage   # read by total only, not stored
+    assert "= total;" in stage                                 # read by der(v): stored
     assert "#define COSIM_REDUCED_PASSES 1" in c_text and "#define COSIM_TRAILING_PASS 0" in c_text
     monkeypatch.setattr(build, "reduced_passes", _unreduced)
     full = build_fmu("Reduced", source_dir=sources, out_dir=tmp_path / "full")

@@ -15,7 +15,11 @@ fewer:
   holds what the last full pass gave it.
 
 Both keep rumoca's order and text, so every value they compute is the one a
-full pass computes: results are bit-identical. That holds when every
+full pass computes: results are bit-identical. They store in ``m->y`` only
+what the derivative code reads from there; every other value a statement
+reads was computed earlier in the same pass (the freshness below), and a
+step ends with a full pass that stores everything (what ``fmi2GetReal`` and
+the next input pass read). That holds when every
 statement the pass runs reads only values that are fresh when it runs; the
 build checks it by simulating the pass (as ``evaluation_order`` does for the
 full pass) and otherwise falls back to the full pass. It also falls back for
@@ -79,14 +83,15 @@ def reduced_passes(c_source: str, input_vrs: frozenset[int]) -> ReducedPasses:
         why = why or "compute_algebraics has a line the analysis does not recognize"
         return ReducedPasses(_fallback_functions(), -1, -1, -1, False, trailing, why)
     locals_ = {name for name, _ in statements}
-    stage = _closure(_derivative_reads(c_source, body), statements)
+    read = _derivative_reads(c_source, body)
+    stage = _closure(read, statements)
     varying = _input_names(body, slots) | {"t", "time"}
     inputs = _dependents(varying, statements) & stage
     input_fallback = "" if _fresh_after(inputs, statements, locals_ - inputs) else \
         "an input-dependent statement reads one that the pass computes later"
-    functions = (_pass_function(body, "compute_algebraics_stage", stage)
-                 + (_pass_function(body, "compute_algebraics_inputs", inputs) if not input_fallback
-                    else _alias("compute_algebraics_inputs"))
+    functions = (_pass_function(body, "compute_algebraics_stage", stage, read)
+                 + (_pass_function(body, "compute_algebraics_inputs", inputs, read)
+                    if not input_fallback else _alias("compute_algebraics_inputs"))
                  + _input_table(slots, defines["N_INPUTS"]) + _DISPATCH)
     return ReducedPasses(functions, len(statements), len(stage),
                          len(inputs) if not input_fallback else len(statements),
@@ -181,14 +186,15 @@ def _fresh_after(run: set[str], statements: list[tuple[str, set[str]]], fresh: s
     return True
 
 
-def _pass_function(body: str, name: str, keep: set[str]) -> str:
-    """``compute_algebraics`` under another name with only the statements (and stores)
-    of ``keep``, and only the declarations the rest uses."""
+def _pass_function(body: str, name: str, keep: set[str], stored: set[str]) -> str:
+    """``compute_algebraics`` under another name with only the statements of ``keep``, the
+    stores of those in ``stored`` (what the derivative code reads from ``m->y``, ``m->w``;
+    the others are read within the pass, from its locals) and the declarations they use."""
     kept = []
     for line in body.splitlines()[1:]:
         statement, store = _STATEMENT.match(line), _STORE.match(line)
         if store:
-            if store.group(1) in keep:
+            if store.group(1) in keep & stored:
                 kept.append(line)
         elif statement and not _DECLARATION.match(line):
             if statement.group(1) in keep:
