@@ -147,12 +147,12 @@ FMI2_EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[
         cosim_update_dependents(&ci->model);
         ci->model.dirty_values = 1;
     }
+    if (ci->model.dirty_values) compute_derivatives(&ci->model);   /* as rumoca_fmi2GetReal */
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == COSIM_VR_SUBSTEP) {
             value[i] = ci->substep;
-        } else {
-            fmi2Status s = rumoca_fmi2GetReal(c, &vr[i], 1, &value[i]);
-            if (s != fmi2OK) return s;
+        } else if (get_real_by_vr(&ci->model, vr[i], &value[i]) != fmi2OK) {
+            return fmi2Error;
         }
     }
     return fmi2OK;
