@@ -176,6 +176,22 @@ def test_cli_user_errors_exit_2_in_one_line(tmp_path):
     assert "'F_push' is not a plant input" in result.stderr
     result = cli("run", str(RIG), "--set", "plant.parameters.k_typo=1", "--out", str(tmp_path / "p"))
     assert result.returncode == 2 and "has no parameter(s) k_typo" in result.stderr
+    assert result.stderr.startswith(f"rover-cosim: error: {RIG}: ")
+
+
+def test_plant_parameters_the_rover_refuses_are_one_line_naming_the_file(tmp_path):
+    """A start pose solved on the plant: an unknown parameter and one outside the FMU's range
+    are each one line with the scenario file, the field and the value, exit 2."""
+    nominal = REPO / "scenarios" / "nominal.toml"
+    for setting, said in (("plant.parameters.nonexistent=1",
+                           "RoverPlant.fmu has no parameter(s) nonexistent (plant.parameters)"),
+                          ("plant.parameters.K_lock=-1",
+                           "plant.parameters: the plant refuses them: parameter K_lock = -1: "
+                           "outside its range [0, inf]")):
+        result = cli("run", str(nominal), "--stop-time", "0.01", "--set", setting,
+                     "--out", str(tmp_path / "r"))
+        assert result.returncode == 2
+        assert result.stderr == f"rover-cosim: error: {nominal}: {said}\n", result.stderr
 
 
 def test_endpoint_in_use_is_a_user_error():

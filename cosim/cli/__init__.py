@@ -41,6 +41,8 @@ def _rig(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from fmus.build import build_fmu
     from ..core.orchestrator import default_out_dir, run_scenario
+    from ..core.plant import PlantParameterError
+    from ..core.plant_profile import PlantStartError
     from ..core.scenario import load_scenario
     overrides = list(args.set)
     if args.stop_time is not None:
@@ -52,8 +54,11 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, overrides, controller=args.controller)
     fmu = build_fmu(scenario.plant.model)
     out = Path(args.out or scenario.output.dir or default_out_dir(scenario))
-    outcome = run_scenario(scenario, fmu, out, attach=args.attach, realtime=args.realtime,
-                           progress=sys.stderr.isatty(), scenario_file=str(args.scenario))
+    try:
+        outcome = run_scenario(scenario, fmu, out, attach=args.attach, realtime=args.realtime,
+                               progress=sys.stderr.isatty(), scenario_file=str(args.scenario))
+    except (PlantParameterError, PlantStartError) as err:   # the plant refuses the scenario's values
+        raise type(err)(f"{args.scenario}: {err}") from None
     print(f"{scenario.name} with {scenario.controller.name}: {outcome.status}"
           f"{', ' + outcome.reason if outcome.reason else ''} (last tick {outcome.last_tick})")
     print(f"results: {outcome.out_dir}")

@@ -130,7 +130,7 @@ class FmuPlant:
         """Read the output port into its buffer; PlantError if any value is not finite."""
         port = self._outputs
         if self._get_real(self._component_arg, *port.arguments) != 0:
-            raise PlantError("fmi2GetReal failed on the outputs")
+            raise PlantError(f"fmi2GetReal failed on the outputs{self._said()}")
         if not math.isfinite(port.values.dot(port.zeros)):  # 0 * inf and 0 * nan are nan
             bad = [n for n, v in zip(self.output_names, port.values) if not np.isfinite(v)]
             raise PlantError(f"plant output(s) not finite: {', '.join(bad)}")
@@ -140,7 +140,7 @@ class FmuPlant:
         port = self._inputs
         port.values[:] = values
         if self._set_real(self._component_arg, *port.arguments) != 0:
-            raise PlantError("fmi2SetReal failed on the inputs")
+            raise PlantError(f"fmi2SetReal failed on the inputs{self._said()}")
 
     def bind_commands(self, names: Sequence[str], values: np.ndarray) -> None:
         """``write_commands`` sets the inputs ``names`` from ``values`` (float64, contiguous);
@@ -151,15 +151,18 @@ class FmuPlant:
         """Set the inputs bound by ``bind_commands`` from their buffer."""
         port = self._commands
         if self._set_real(self._component_arg, *port.arguments) != 0:
-            raise PlantError("fmi2SetReal failed on the inputs")
+            raise PlantError(f"fmi2SetReal failed on the inputs{self._said()}")
 
     def step(self, tick: int) -> None:
         """Advance from ``t = tick*dt`` to ``(tick+1)*dt``."""
         status = self._do_step(self._component, tick * self.step_size, self.step_size, 1)
         if status != 0:
-            said = f": {self._log[-1]}" if self._log else ""
-            raise PlantError(f"fmi2DoStep failed at tick {tick} (status {status}){said}"
+            raise PlantError(f"fmi2DoStep failed at tick {tick} (status {status}){self._said()}"
                              f"{self._non_finite()}")
+
+    def _said(self) -> str:
+        """``: <the FMU's last error message>``, or '' if it logged none."""
+        return f": {self._log[-1]}" if self._log else ""
 
     def _non_finite(self) -> str:
         """``; not finite: a, b`` for the outputs that are NaN or inf, else ''."""
@@ -217,7 +220,8 @@ def extract_with_resources(fmu_path: Path, resources: Mapping[str, bytes] | None
 
 
 def _logging_callbacks(log: list[str]):
-    """fmpy's default FMI callbacks, with a logger that also keeps error messages in ``log``."""
+    """fmpy's default FMI callbacks, with a logger that keeps error messages in ``log`` (the
+    errors raised for them say them; only the FMU's other messages are printed)."""
     from fmpy import calloc, free
     from fmpy.fmi1 import printLogMessage
     from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
@@ -226,7 +230,8 @@ def _logging_callbacks(log: list[str]):
     def logger(component, instance, status, category, message):
         if status >= 3:  # fmi2Error, fmi2Fatal
             log.append(message.decode("utf-8", "replace"))
-        printLogMessage(component, instance, status, category, message)
+        else:
+            printLogMessage(component, instance, status, category, message)
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)

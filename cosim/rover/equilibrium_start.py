@@ -59,7 +59,8 @@ from fmpy.fmi2 import FMU2Slave
 
 from controller.rover_level import rpy_matrix  # 0R_r = Rz(yaw) Ry(pitch) Rx(roll) (2.14)
 
-from ..core.plant import _logging_callbacks, extract_with_resources, read_model_description
+from ..core.plant import (PlantParameterError, _logging_callbacks, extract_with_resources,
+                          read_model_description)
 from ..core.plant_profile import PlantStartError
 
 #: the start parameters this module computes, in the order of the unknowns
@@ -169,7 +170,8 @@ class _Evaluator:
         self._vr = {v.name: v.valueReference for v in description.modelVariables}
         unknown = sorted(set(given) - set(self._vr))
         if unknown:
-            raise KeyError(f"{fmu_path.name} has no parameter(s) {', '.join(unknown)}")
+            raise PlantParameterError(f"{fmu_path.name} has no parameter(s) {', '.join(unknown)} "
+                                      "(plant.parameters)")
         self._given = given
         self._unzipped = extract_with_resources(fmu_path, resources)
         self._fmu = FMU2Slave(guid=description.guid, unzipDirectory=self._unzipped,
