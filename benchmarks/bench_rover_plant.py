@@ -12,7 +12,8 @@ before (these machines are shared and noisy; compare ratios).
 
 Sub-steps: the FMU's default ``cosim.substep`` of 0.25 ms (four RK4 sub-steps,
 17 derivative evaluations per 1 ms step) and 0.5 ms (two sub-steps, 9
-evaluations). The fastest modes of the plant are the contact-damped bogie
+evaluations: an input pass, 7 stage passes and one full pass of the algebraic
+equations, docs/modelica-toolchain.md). The fastest modes of the plant are the contact-damped bogie
 and body modes, real eigenvalues down to about -1600 1/s (finite-difference
 Jacobian at rest); RK4 is stable for h*|lambda| < 2.78, so both are stable
 (0.4 and 0.8). For accuracy the benchmark also drives 15 s over the kink at
