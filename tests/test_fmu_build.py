@@ -381,8 +381,8 @@ def test_reduced_passes_give_the_values_of_full_passes_bit_for_bit(tmp_path, mon
 
 def test_reduced_passes_fall_back_to_the_full_pass_on_code_they_do_not_cover(tmp_path):
     """A line of compute_algebraics that is no statement, store or declaration (here a
-    loop), or a model with event indicators: every pass is the full one, and the
-    build's comment says why."""
+    loop), a model with event indicators, or derivative code that reads an algebraic by
+    name instead of by slot: every pass is the full one, and the fallback says why."""
     from fmus.rumoca_0_9_13.compile import compile_model
     from fmus.rumoca_0_9_13.reduced_passes import reduced_passes
     from fmus.sources import CompilationUnit
@@ -396,3 +396,7 @@ def test_reduced_passes_fall_back_to_the_full_pass_on_code_they_do_not_cover(tmp
     assert "compute_algebraics_stage(ModelInstance* m) { compute_algebraics(m); }" in passes.c_functions
     events = c_source.replace("#define N_EVENT_INDICATORS 0", "#define N_EVENT_INDICATORS 1", 1)
     assert "N_EVENT_INDICATORS > 0" in reduced_passes(events, frozenset()).fallback
+    reset = "    memset(m->xdot, 0, sizeof(m->xdot));\n"
+    by_name = c_source.replace(reset, reset + "\tdouble __r99 = spring;\n", 1)   # not by slot
+    assert by_name != c_source
+    assert "compute_derivatives has a line" in reduced_passes(by_name, frozenset()).fallback

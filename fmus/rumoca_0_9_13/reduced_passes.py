@@ -75,7 +75,7 @@ def reduced_passes(c_source: str, input_vrs: frozenset[int]) -> ReducedPasses:
     trailing = bool(re.search(r"^\s+\w+ = .*\bder_\w+", body, re.M))
     defines = {k: int(v) for k, v in re.findall(r"#define (N_\w+)\s+(\d+)", c_source)}
     slots = {vr - (2 * defines["N_STATES"] + defines["N_ALGEBRAICS"]) for vr in input_vrs}
-    why = _unsupported(defines, body, trailing)
+    why = _unsupported(defines, body, trailing, c_source)
     if not why and not all(0 <= k < defines["N_INPUTS"] for k in slots):
         why = "an input's value reference lies outside rumoca's input range"
     statements = _statements(body) if not why else None
@@ -98,19 +98,50 @@ def reduced_passes(c_source: str, input_vrs: frozenset[int]) -> ReducedPasses:
                          True, trailing, input_fallback)
 
 
-def _unsupported(defines: dict[str, int], body: str, trailing: bool) -> str:
+def _unsupported(defines: dict[str, int], body: str, trailing: bool, c_source: str) -> str:
     """Why the reduction does not apply to this model, or ''."""
     for name in ("N_EVENT_INDICATORS", "N_DISCRETE_REAL", "N_DISCRETE_VAL"):
         if defines.get(name, 0):
             return f"the model has {name} > 0"
     if trailing:
         return "a statement reads a derivative (der_*)"
+    if line := _unknown_derivative_line(c_source):
+        return f"compute_derivatives has a line the analysis does not recognize: {line}"
     pointers = set(re.findall(r"^\s+(?:const )?double\* (\w+) = ", body, re.M))
     for line in body.splitlines():
         match = _STATEMENT.match(line)
         if match and not line.lstrip().startswith(("double", "const")) \
                 and pointers & set(_IDENTIFIER.findall(match.group(2))):
             return f"a statement reads an array through a pointer alias: {line.strip()}"
+    return ""
+
+
+_DERIVATIVE_TEMPORARY = re.compile(r"^\s+double __r\d+ = (.*);$")
+_DERIVATIVE_STORE = re.compile(r"^\s+m->xdot\[\d+\] = __r\d+;$")
+_UNPACK = re.compile(r"^\s+(?:const )?double\*? \w+ = &?m->\w+(?:\[\d+\])?;$")
+_DERIVATIVE_FRAME = {"    compute_algebraics(m);", "    memset(m->xdot, 0, sizeof(m->xdot));",
+                     "    compute_outputs(m);", "    m->dirty_values = 0;"}
+_MATH = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "exp",
+         "log", "log10", "sqrt", "pow", "fabs", "fmin", "fmax", "floor", "ceil", "fmod"}
+
+
+def _unknown_derivative_line(c_source: str) -> str:
+    """The first line of ``compute_derivatives`` that is not one of rumoca's known forms, or
+    ''. Known: copies out of ``m``, the calls of the passes and outputs, the reset of ``xdot``, and
+    temporaries ``double __rN = expr;`` whose expr reads only other temporaries, values by
+    slot (``__rumoca_solve_y``, ``__rumoca_solve_p``), numbers and C math functions, each
+    stored as ``m->xdot[k] = __rN;``. Anything else could read an algebraic the closure
+    does not see."""
+    for line in function_body(c_source, "compute_derivatives").splitlines()[1:]:
+        if _UNPACK.match(line) or _NOISE.match(line) or line.rstrip() in _DERIVATIVE_FRAME \
+                or _DERIVATIVE_STORE.match(line):
+            continue
+        temporary = _DERIVATIVE_TEMPORARY.match(line)
+        if temporary:
+            expression = re.sub(r"__rumoca_solve_[yp]\(m, \d+\)|__r\d+", "", temporary.group(1))
+            if set(_IDENTIFIER.findall(re.sub(r"\d+\.?\d*(?:[eE][-+]?\d+)?", "", expression))) <= _MATH:
+                continue
+        return line.strip()
     return ""
 
 
