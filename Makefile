@@ -43,6 +43,7 @@ test-fast: fmus
 bench: fmus
 	$(BIN)/python benchmarks/bench_single_wheel_rig.py
 	$(BIN)/python benchmarks/bench_rover_plant.py
+	$(BIN)/python benchmarks/bench_plant_passes.py
 	$(BIN)/python benchmarks/bench_terra_rig.py
 	$(BIN)/python benchmarks/bench_transport_floor.py
 	$(BIN)/python benchmarks/bench_lockstep.py
