@@ -112,6 +112,36 @@ def test_an_observer_that_fails_at_the_end_does_not_keep_the_others_from_it(sing
     assert recorder.ended == ("completed", "", 19) and len(recorder.ticks) == 20
 
 
+class FrozenObjects:
+    """Records how many objects Python's garbage collection leaves alone at each tick."""
+
+    def __init__(self):
+        self.counts = []
+
+    def start(self, columns, dt, n_ticks):
+        pass
+
+    def tick(self, tick, row, plant_ns, round_trip_ns, controller_ns):
+        import gc
+        self.counts.append(gc.get_freeze_count())
+
+    def end(self, status, reason, last_tick):
+        pass
+
+
+def test_the_set_up_is_out_of_the_garbage_collection_during_the_ticks(single_wheel_rig_fmu):
+    """Every object that exists when the loop starts (the imported libraries: tens of
+    thousands) is frozen for the ticks, so that no collection scans them inside a tick
+    (such a full collection stalled a tick by 80-180 ms); after the loop none is."""
+    import gc
+    tracked = len(gc.get_objects())
+    frozen = FrozenObjects()
+    _, _, outcome = _run(single_wheel_rig_fmu, "duration=0.02", observers=[frozen])
+    assert outcome[0] == "completed" and len(frozen.counts) == 20
+    assert min(frozen.counts) >= 0.9 * tracked and tracked > 10_000
+    assert gc.get_freeze_count() == 0
+
+
 def test_a_run_interrupted_part_way_tells_the_observers(single_wheel_rig_fmu):
     _, recorder, outcome = _run(single_wheel_rig_fmu, "duration=0.05", observers=[FailsAtTick(20)])
     assert outcome == ("aborted", "interrupted", 19)

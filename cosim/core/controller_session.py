@@ -15,6 +15,7 @@ frame of that tick (``cosim.core.frames``); either ends the session.
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 
@@ -124,5 +125,8 @@ def serve(channel, session: ControllerSession | None = None, poll_s: float = 1.0
                 return 1
             continue
         silent_since = time.monotonic()
+        opening = session.controller is None
         channel.send(session.handle(request))
+        if opening and session.controller is not None:
+            gc.freeze()     # the process's objects after the handshake: not scanned per tick
     return 2 if session.controller is None else 1 if session.failure else 0

@@ -11,6 +11,9 @@ Tick k is t = k * dt (integer ticks, time is never accumulated). Each tick:
 
 Neither side runs ahead: the plant waits for the commands, the controller for
 the next sensor frame (the dissertation's blocking UDP exchange, Section 5.1).
+The objects of the set-up are frozen out of Python's garbage collection for
+the loop (``gc.freeze``): a full collection of them stalled a tick by 80-180 ms
+once in a minute's run.
 Whatever else a run does (writing results, timing, pacing, progress) is an
 observer; they all learn how the loop ended, also when it fails part-way (a
 controller that fails in ``step`` answers with an error frame whose one line
@@ -19,6 +22,7 @@ becomes the reason).
 
 from __future__ import annotations
 
+import gc
 import time
 from typing import Sequence
 
@@ -87,6 +91,7 @@ class Lockstep:
         sensor_frame, command_frame, clock = self.sensor_frame, self.command_frame, time.perf_counter_ns
         timeout = self.scenario.bus.timeout
         status, reason, started = "aborted", "the loop raised", []
+        gc.freeze()     # the set-up's objects: no garbage collection scans them during the ticks
         try:
             for observer in observers:
                 observer.start(self.columns, self.dt, n_ticks)
@@ -114,6 +119,7 @@ class Lockstep:
         except (KeyboardInterrupt, FrameError, ControllerFailed, PlantError, TransportError) as err:
             reason = self._abort_reason(err, tick)
         finally:
+            gc.unfreeze()
             _tell_the_end(started, status, reason, last)
         return status, reason, last
 

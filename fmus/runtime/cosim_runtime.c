@@ -60,8 +60,9 @@ typedef struct {
     double substep;        /* maximum RK4 sub-step (s), FMU parameter cosim.substep */
     double x0[N_STATES > 0 ? N_STATES : 1];
     double k_sum[N_STATES > 0 ? N_STATES : 1];
-    int inputs_only;       /* 1 while every algebraic holds the value of the last full pass, at
-                              the current time and states, but for the inputs set since */
+    int inputs_only;       /* 1 while every algebraic holds the value of the last full pass at
+                              the current states, but for what depends on the inputs set
+                              since (and on the time) */
     fmi2Boolean next_event_defined;
     double next_event_time;
     const fmi2CallbackFunctions* callbacks;
