@@ -42,8 +42,8 @@ def _assignments(c_source: str) -> tuple[list[tuple[str, set[str]]], set[str], s
     return statements, local, outputs
 
 
-def _derivative_reads(c_source: str, local: set[str], outputs: set[str]) -> set[str]:
-    """The algebraics the derivative code reads (by slot), as names."""
+def derivative_reads(c_source: str) -> set[str]:
+    """The names of the algebraics and outputs that ``compute_derivatives`` reads (by slot)."""
     n_states = int(re.search(r"#define N_STATES\s+(\d+)", c_source).group(1))
     n_local = int(re.search(r"#define N_ALGEBRAICS\s+(\d+)", c_source).group(1))
     body = function_body(c_source, "compute_algebraics")
@@ -51,7 +51,7 @@ def _derivative_reads(c_source: str, local: set[str], outputs: set[str]) -> set[
     by_slot |= {n_local + int(k): n for n, k in re.findall(r"^\s+double (\w+) = m->w\[(\d+)\];", body, re.M)}
     slots = {int(k) - n_states for k in re.findall(
         r"__rumoca_solve_y\(m, (\d+)\)", function_body(c_source, "compute_derivatives"))}
-    return {by_slot[k] for k in slots if k >= 0 and k in by_slot} | local
+    return {by_slot[k] for k in slots if k in by_slot}
 
 
 def algebraic_passes(c_source: str, where: str) -> int:
@@ -61,7 +61,7 @@ def algebraic_passes(c_source: str, where: str) -> int:
         raise BuildError(f"{where}: a variable has no equation (rumoca left a "
                          "'no equation found' comment in its C code)")
     statements, local, outputs = _assignments(c_source)
-    needed = _derivative_reads(c_source, local, outputs)
+    needed = derivative_reads(c_source) | local
     fresh: set[str] = set()
     for passes in range(1, MAX_PASSES + 1):
         for name, reads in statements:

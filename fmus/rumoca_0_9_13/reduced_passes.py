@@ -40,7 +40,7 @@ from __future__ import annotations
 import dataclasses
 import re
 
-from .evaluation_order import function_body
+from .evaluation_order import derivative_reads, function_body
 
 _STATEMENT = re.compile(r"^\s+(\w+) = (.*);\s*(?:/\*.*\*/)?$")
 _STORE = re.compile(r"^\s+m->[yw]\[\d+\] = (\w+);\s*(?:/\*.*\*/)?$")
@@ -83,7 +83,7 @@ def reduced_passes(c_source: str, input_vrs: frozenset[int]) -> ReducedPasses:
         why = why or "compute_algebraics has a line the analysis does not recognize"
         return ReducedPasses(_fallback_functions(), -1, -1, -1, False, trailing, why)
     locals_ = {name for name, _ in statements}
-    read = _derivative_reads(c_source, body)
+    read = derivative_reads(c_source)
     stage = _closure(read, statements)
     varying = _input_names(body, slots) | {"t", "time"}
     inputs = _dependents(varying, statements) & stage
@@ -158,18 +158,6 @@ def _statements(body: str) -> list[tuple[str, set[str]]] | None:
             return None
         statements.append((match.group(1), set(_IDENTIFIER.findall(match.group(2)))))
     return statements
-
-
-def _derivative_reads(c_source: str, body: str) -> set[str]:
-    """The names of the algebraics and outputs ``compute_derivatives`` reads (by slot)."""
-    n_states = int(re.search(r"#define N_STATES\s+(\d+)", c_source).group(1))
-    n_local = int(re.search(r"#define N_ALGEBRAICS\s+(\d+)", c_source).group(1))
-    by_slot = {int(k): n for n, k in re.findall(r"^\s+double (\w+) = m->y\[(\d+)\];", body, re.M)}
-    by_slot |= {n_local + int(k): n
-                for n, k in re.findall(r"^\s+double (\w+) = m->w\[(\d+)\];", body, re.M)}
-    slots = {int(k) - n_states for k in re.findall(
-        r"__rumoca_solve_y\(m, (\d+)\)", function_body(c_source, "compute_derivatives"))}
-    return {by_slot[k] for k in slots if k in by_slot}
 
 
 def _input_names(body: str, input_slots: frozenset[int]) -> set[str]:
