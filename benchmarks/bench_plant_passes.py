@@ -1,14 +1,17 @@
-"""The RoverPlant step in C, with and without the reduced algebraic passes, in one run.
+"""The RoverPlant step in C: with and without the reduced algebraic passes, with and
+without gcc's -mavx, in one run.
 
-Builds RoverPlant.fmu as ``make fmus`` does and, into a temporary folder, the same model
+Builds RoverPlant.fmu as ``make fmus`` does and, into temporary folders, the same model
 without the reduced passes (every evaluation a full pass, rumoca's second pass after the
-derivatives kept: the build before the reduction of docs/modelica-toolchain.md). Compiles
+derivatives kept: the build before the reduction of docs/modelica-toolchain.md) and the
+same model with the flags of a CPU without AVX (``fmus.toolchain.optimisation_flags``;
+measured only where the CPU has AVX, else it is the project's build). Compiles
 ``benchmarks/plant_step_harness.c`` with gcc and steps each binary in C, without Python in
 the timing: per tick set the 24 inputs, ``fmi2DoStep`` over 1 ms at the 0.5 ms sub-step,
 get the 132 outputs, on the drive of ``bench_rover_plant.py`` (servos at 0.24 rad/s from
-rest on the level part of the kink terrain, synthesis soil). The two binaries alternate
+rest on the level part of the kink terrain, synthesis soil). The three builds alternate
 ``--rounds`` times, since these machines are shared and their speed varies by up to 2x
-from minute to minute: the figure of each is its best median, the result their ratio. The
+from minute to minute: the figure of each is its best median, the results their ratios. The
 outputs of every tick must hash equal (the results bit-identical).
 
 Prints one line per round and ONE JSON object on the last line.
@@ -51,6 +54,16 @@ def unreduced_fmu(out_dir: Path) -> Path:
         build.reduced_passes = reduced
 
 
+def fmu_without_avx(out_dir: Path) -> Path:
+    """RoverPlant built with the gcc flags of a CPU without AVX."""
+    flags = toolchain.optimisation_flags
+    toolchain.optimisation_flags = lambda: tuple(f for f in flags() if f != "-mavx")
+    try:
+        return build.build_fmu("RoverPlant", out_dir=out_dir)
+    finally:
+        toolchain.optimisation_flags = flags
+
+
 def write_setup(fmu: Path, path: Path) -> None:
     """The harness's setup file: guid, parameters, inputs (with values), outputs."""
     parameters = drive_parameters(fmu, SUBSTEP)
@@ -82,27 +95,32 @@ def main() -> int:
     reduced = build.build_fmu("RoverPlant")
     with tempfile.TemporaryDirectory(prefix="bench-plant-passes-") as tmp:
         tmp = Path(tmp)
-        full = unreduced_fmu(tmp / "unreduced")
+        builds = {"reduced": reduced, "unreduced": unreduced_fmu(tmp / "unreduced"),
+                  "reduced_without_avx": fmu_without_avx(tmp / "without-avx")}
         harness = tmp / "plant_step_harness"
         subprocess.run([toolchain.gcc_path(), "-O2", "-o", str(harness),
                         str(HERE / "plant_step_harness.c"), "-ldl"], check=True)
-        write_setup(reduced, tmp / "setup.txt")
-        medians: dict[str, list[float]] = {"reduced": [], "unreduced": []}
+        for name, fmu in builds.items():    # each with its guid (the flags are in the key)
+            write_setup(fmu, tmp / f"setup-{name}.txt")
+        medians: dict[str, list[float]] = {name: [] for name in builds}
         digests = set()
         for round_ in range(args.rounds):
-            for name, fmu in (("reduced", reduced), ("unreduced", full)):
-                median, digest = step_in_c(harness, fmu, tmp / "setup.txt", args.ticks,
+            for name, fmu in builds.items():
+                median, digest = step_in_c(harness, fmu, tmp / f"setup-{name}.txt", args.ticks,
                                            tmp / f"{name}-{round_}")
                 medians[name].append(median)
                 digests.add(digest)
                 shutil.rmtree(tmp / f"{name}-{round_}", ignore_errors=True)
-            print(f"round {round_ + 1}: reduced {medians['reduced'][-1]:.2f} us, "
-                  f"unreduced {medians['unreduced'][-1]:.2f} us")
+            print(f"round {round_ + 1}: " + ", ".join(f"{name} {values[-1]:.2f} us"
+                                                       for name, values in medians.items()))
     best = {name: min(values) for name, values in medians.items()}
     print(json.dumps({"ticks": args.ticks, "rounds": args.rounds, "substep_s": SUBSTEP,
                       "reduced_step_best_median_us": best["reduced"],
                       "unreduced_step_best_median_us": best["unreduced"],
+                      "reduced_without_avx_step_best_median_us": best["reduced_without_avx"],
                       "reduced_over_unreduced": best["reduced"] / best["unreduced"],
+                      "avx_over_without_avx": best["reduced"] / best["reduced_without_avx"],
+                      "gcc_flags": " ".join(toolchain.optimisation_flags()),
                       "outputs_bit_identical": len(digests) == 1}))
     return 0 if len(digests) == 1 else 1
 

@@ -71,7 +71,8 @@ def build_fmu(model: str, source_dir: Path = MODELICA_DIR, out_dir: Path = BUILD
     rumoca_version = toolchain.rumoca_version()
     gcc = toolchain.gcc_path()
     unit = CompilationUnit.from_directory(Path(source_dir))
-    key = build_key(unit, model, rumoca_version, toolchain.gcc_version())
+    key = build_key(unit, model, rumoca_version, toolchain.gcc_version(),
+                    toolchain.optimisation_flags())
     fmu_path = Path(out_dir) / f"{model}.fmu"
     if not force and fmu_guid(fmu_path) == key:
         return fmu_path
@@ -83,10 +84,13 @@ def build_fmu(model: str, source_dir: Path = MODELICA_DIR, out_dir: Path = BUILD
     return fmu_path
 
 
-def build_key(unit: CompilationUnit, model: str, rumoca_version: str, gcc_version: str) -> str:
-    """SHA-256 of everything an FMU depends on (its sources, build code, toolchain)."""
+def build_key(unit: CompilationUnit, model: str, rumoca_version: str, gcc_version: str,
+              gcc_flags: tuple[str, ...]) -> str:
+    """SHA-256 of everything an FMU depends on (its sources, build code, toolchain and
+    gcc's optimisation flags)."""
     h = hashlib.sha256()
-    for part in (unit.digest(), model, rumoca_version, gcc_version, platform.machine()):
+    for part in (unit.digest(), model, rumoca_version, gcc_version, " ".join(gcc_flags),
+                 platform.machine()):
         h.update(part.encode())
         h.update(b"\0")
     for path in build_code():
@@ -231,7 +235,8 @@ def _gcc(gcc: str, sources: list[Path], target: Path, where: str) -> None:
     # design: a local copy of every variable in each function, used or not
     # (unused-variable, unused-but-set-variable in the derived cosim_update_dependents),
     # and its whole support library in every model (unused-function).
-    command = [gcc, "-shared", "-fPIC", "-O2", "-std=gnu11", "-Wall", "-Werror",
+    command = [gcc, "-shared", "-fPIC", *toolchain.optimisation_flags(), "-std=gnu11",
+               "-Wall", "-Werror",
                "-Wno-unused-variable", "-Wno-unused-but-set-variable", "-Wno-unused-function",
                "-o", str(target), *map(str, sources), "-lm"]
     result = subprocess.run(command, capture_output=True, text=True)
@@ -246,7 +251,8 @@ def _write_build_info(staging: Path, model: str, key: str) -> None:
     resources = staging / "resources"
     resources.mkdir()
     info = {"model": model, "build_key": key, "rumoca": toolchain.RUMOCA_VERSION,
-            "gcc": toolchain.gcc_version(), "machine": platform.machine()}
+            "gcc": toolchain.gcc_version(), "gcc_flags": list(toolchain.optimisation_flags()),
+            "machine": platform.machine()}
     (resources / "build-info.json").write_text(json.dumps(info, indent=2) + "\n")
 
 

@@ -42,3 +42,22 @@ def gcc_version() -> str:
     """First line of ``gcc --version`` (part of the build's staleness key)."""
     out = subprocess.run([gcc_path(), "--version"], capture_output=True, text=True, check=True)
     return out.stdout.splitlines()[0].strip()
+
+
+def optimisation_flags(cpuinfo: str = "/proc/cpuinfo") -> tuple[str, ...]:
+    """gcc's optimisation flags for an FMU (part of the build key).
+
+    ``-O2`` with ``-ffp-contract=off``: gcc never fuses ``a * b + c`` into one
+    FMA, whose single rounding would change results with the instruction set.
+    ``-mavx`` where this machine's CPU has AVX: the same IEEE operations in the
+    VEX encoding, bit-identical results, and a RoverPlant step about 20 % shorter
+    (``benchmarks/bench_plant_passes.py``, docs/modelica-toolchain.md). Such an
+    FMU runs on CPUs with AVX only (x86-64 since 2011), like the machine that built it.
+    """
+    try:
+        with open(cpuinfo) as f:
+            features = next((line.split(":", 1)[1].split() for line in f
+                             if line.startswith("flags")), [])
+    except OSError:
+        features = []
+    return ("-O2", "-ffp-contract=off") + (("-mavx",) if "avx" in features else ())

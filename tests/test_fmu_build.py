@@ -400,3 +400,67 @@ def test_reduced_passes_fall_back_to_the_full_pass_on_code_they_do_not_cover(tmp
     by_name = c_source.replace(reset, reset + "\tdouble __r99 = spring;\n", 1)   # not by slot
     assert by_name != c_source
     assert "compute_derivatives has a line" in reduced_passes(by_name, frozenset()).fallback
+
+
+# --- gcc's flags: a faster encoding, the same results ------------------------------------
+
+def test_optimisation_flags_add_avx_only_where_the_cpu_has_it(tmp_path):
+    """-mavx follows the 'flags' line of /proc/cpuinfo; fused multiply-adds are always off."""
+    with_avx, without = tmp_path / "avx", tmp_path / "sse"
+    with_avx.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx avx2 fma\n")
+    without.write_text("processor\t: 0\nflags\t\t: fpu sse2 sse4_1 avx512_bf16\n")
+    assert toolchain.optimisation_flags(str(with_avx)) == ("-O2", "-ffp-contract=off", "-mavx")
+    assert toolchain.optimisation_flags(str(without)) == ("-O2", "-ffp-contract=off")
+    assert toolchain.optimisation_flags(str(tmp_path / "absent")) == ("-O2", "-ffp-contract=off")
+
+
+def _rebuilt_without_avx(fmu: Path, out: Path, monkeypatch) -> Path:
+    """A copy of ``fmu`` whose binary gcc compiled from the FMU's own sources with the
+    flags of a CPU without AVX."""
+    from fmus import build
+    monkeypatch.setattr(toolchain, "optimisation_flags", lambda: ("-O2", "-ffp-contract=off"))
+    sources = out / "sources"
+    with zipfile.ZipFile(fmu) as archive:
+        archive.extractall(sources, [n for n in archive.namelist() if n.startswith("sources/")])
+    binary = out / "plain.so"
+    c_files = [p for p in sorted((sources / "sources").glob("*.c")) if p.name != "cosim_runtime.c"
+               and p.name.endswith(("_fmu.c", "scm.c"))]
+    build._gcc(toolchain.gcc_path(), c_files, binary, fmu.name)
+    copy = out / fmu.name
+    so_name = f"binaries/linux64/{fmu.stem}.so"
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(copy, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            dst.writestr(item, binary.read_bytes() if item.filename == so_name else src.read(item))
+    return copy
+
+
+def test_the_avx_build_of_the_rover_plant_steps_bit_for_bit_like_a_build_without(
+        rover_plant_fmu, tmp_path, monkeypatch):
+    """The project's RoverPlant.fmu (gcc -mavx on this CPU) and the same sources compiled
+    without -mavx, driven alike over 1.5 s across the kink with a swerving steering
+    command, TerRA on two wheels, Bekker-Wong on two, the synthesis law on two: every
+    output after every step is the same double."""
+    from cosim.core.plant import FmuPlant
+    from cosim.rover.equilibrium_start import equilibrium_parameters
+    if "-mavx" not in toolchain.optimisation_flags():
+        pytest.skip("this CPU has no AVX: the build adds no -mavx")
+    plain = _rebuilt_without_avx(rover_plant_fmu, tmp_path, monkeypatch)
+    models = {"contact_model[1]": 1.0, "contact_model[2]": 1.0,
+              "contact_model[3]": 2.0, "contact_model[4]": 2.0}
+    start = equilibrium_parameters(rover_plant_fmu, x=-1.25, parameters={"terrain": 1} | models)
+    start |= {"drive_mode": 1, "steer_mode": 1}
+    runs = []
+    for fmu in (rover_plant_fmu, plain):
+        with FmuPlant(fmu, 1e-3, start) as plant:
+            rate = np.array([n.startswith("omega_cmd") for n in plant.input_names], float)
+            steer = np.array([n.startswith("delta_cmd") for n in plant.input_names], float)
+            rows = []
+            for tick in range(1500):
+                wave = np.sin(2 * np.pi * tick / 700)
+                plant.set_inputs((0.3 + 0.05 * wave) * rate + 0.2 * wave * steer)
+                plant.step(tick)
+                rows.append(plant.outputs())
+            runs.append(np.array(rows))
+    assert rate.sum() == 6 and steer.sum() == 6
+    assert np.ptp(runs[0], axis=0).max() > 0.01            # the rover moved
+    assert runs[0].tobytes() == runs[1].tobytes()
