@@ -118,6 +118,7 @@ def clean_rig_run(tmp_path_factory, single_wheel_rig_fmu):
     ("hang", "tick 700: no command frame within 2 s: controller at"),
     ("wrong-tick", "tick 700: out-of-order command frame: expected tick 700, got tick 701"),
     ("short", "tick 700: malformed command frame"),
+    ("error", "tick 700: the controller failed on purpose"),
 ])
 def test_faulty_controller_aborts_and_keeps_every_completed_tick(tmp_path, single_wheel_rig_fmu,
                                                                   clean_rig_run, mode, reason, kind):
@@ -140,15 +141,22 @@ def test_faulty_controller_aborts_and_keeps_every_completed_tick(tmp_path, singl
         assert values[:700].tobytes() == rows[name].tobytes(), name
     record = run_json(outcome)
     assert record["status"] == "aborted" and record["last_tick"] == 699 and record["rows"] == 700
+    assert record["tick_loop"].startswith("compiled" if kind == "shm" else "python")
 
 
-def test_non_finite_plant_output_is_named(tmp_path, single_wheel_rig_fmu):
-    """An infinite force input from t = 0.3 s makes the states non-finite in that step."""
+@pytest.mark.parametrize("transport", ["inproc", "shm"])
+def test_non_finite_plant_output_is_named(tmp_path, single_wheel_rig_fmu, transport):
+    """An infinite force input from t = 0.3 s makes the states non-finite in that step, in
+    the Python loop and in the compiled one (shm): the same reason, the 300 rows before."""
     outcome = run(tmp_path, single_wheel_rig_fmu, "duration=1.0",
-                  'controller.params.commands.F_resist=[[0.0, 10.0], [0.3, inf]]')
+                  'controller.params.commands.F_resist=[[0.0, 10.0], [0.3, inf]]',
+                  transport=transport)
     assert outcome.status == "aborted" and outcome.last_tick == 299, outcome.reason
     assert outcome.reason.startswith("fmi2DoStep failed at tick 300")
     assert "not finite: x, " in outcome.reason and "vx" in outcome.reason
+    record = run_json(outcome)
+    assert record["rows"] == 300
+    assert record["tick_loop"].startswith("compiled" if transport == "shm" else "python")
 
 
 def cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
@@ -329,6 +337,7 @@ def test_icr_on_the_rover_plant_is_bit_identical_over_every_transport(tmp_path, 
     bit for bit (sensors, reference, commands, diagnostics)."""
     outcome = icr_run(tmp_path, rover_plant_fmu, transport, transport, extra=(f'bus.udp_poll="{udp_poll}"',))
     assert outcome.status == "completed", outcome.reason
+    assert run_json(outcome)["tick_loop"].startswith("compiled" if transport == "shm" else "python")
     rows = table(outcome)
     assert rows.keys() == icr_reference.keys()
     for name, values in icr_reference.items():
@@ -346,3 +355,33 @@ def test_icr_over_udp_with_5_percent_loss_is_bit_identical(tmp_path, rover_plant
     rows = table(outcome)
     for name, values in icr_reference.items():
         assert values.tobytes() == rows[name].tobytes(), name
+
+
+def test_the_compiled_loop_keeps_the_python_loop_s_files_and_metrics(tmp_path, rover_plant_fmu):
+    """ICR on the RoverPlant over shm for 2.3 s (blocks of 1000 ticks and a partial one),
+    keeping every 7th tick: the compiled loop's results.parquet is the Python loop's byte for
+    byte (the Python loop forced by an observer that takes no blocks), its metrics equal."""
+    class TickByTick:
+        def start(self, columns, dt, n_ticks): ...
+        def tick(self, tick, row, plant_ns, round_trip_ns, controller_ns): ...
+        def end(self, status, reason, last_tick): ...
+
+    from cosim.core import orchestrator
+    extra = ["duration=2.3", "output.every=7"]
+    compiled = icr_run(tmp_path, rover_plant_fmu, "shm", "compiled", extra=extra)
+    in_order = orchestrator._in_order
+    orchestrator._in_order = lambda *observers: in_order(*observers) + (TickByTick(),)
+    try:
+        python = icr_run(tmp_path, rover_plant_fmu, "shm", "python", extra=extra)
+    finally:
+        orchestrator._in_order = in_order
+    records = run_json(compiled), run_json(python)
+    assert records[0]["tick_loop"] == "compiled (cosim/core/native/shm_ticks.c)"
+    assert records[1]["tick_loop"] == "python (observed tick by tick: TickByTick)"
+    assert records[0]["rows"] == records[1]["rows"] == len(range(0, 2300, 7))
+    files = [(o.out_dir / "results.parquet").read_bytes() for o in (compiled, python)]
+    assert files[0] == files[1]
+    assert records[0]["metrics"] == records[1]["metrics"] and records[0]["metrics"]
+    timing = records[0]["timing"]
+    assert timing["rtf_total"] > 0 and timing["plant"]["p50_us"] > 0
+    assert len(timing["rtf_rolling"]) == 2

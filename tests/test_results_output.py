@@ -69,6 +69,22 @@ def test_every_n_keeps_ticks_0_n_2n_across_row_groups_and_a_partial_end(tmp_path
     assert pq.ParquetFile(path).metadata.num_row_groups == -(-len(kept) // 5)
 
 
+def test_blocks_of_rows_write_the_file_that_rows_one_by_one_write(tmp_path):
+    """The compiled loop's ``block`` (blocks of 1 to 40 rows, uneven against every = 7 and
+    row groups of 5) writes the file of ``tick`` per row, byte for byte."""
+    data = rows(211)
+    recorder = ResultRecorder(tmp_path / "blocks", 5, every=7)
+    recorder.start(COLUMNS, DT, 1000)
+    first = 0
+    for size in [1, 40, 13, 7, 2, 33, 1, 14, 60, 40]:
+        recorder.block(first, data[first:first + size], np.zeros((size, 4), dtype=np.int64))
+        first += size
+    recorder.end("aborted", "", first - 1)
+    assert first == 211
+    assert (tmp_path / "blocks" / "results.parquet").read_bytes() == \
+        record(tmp_path / "ticks", 211, every=7, row_group=5).read_bytes()
+
+
 def test_signal_patterns_select_the_matching_columns_in_column_order():
     assert [NAMES[i] for i in kept_columns(NAMES, ["x"])] == ["x"]
     assert [NAMES[i] for i in kept_columns(NAMES, ["v_r*"])] == ["v_r[1]", "v_r[2]"]

@@ -46,6 +46,10 @@ class MetricsRecorder:
              controller_ns: int) -> None:
         row.take(self._take, out=self._values[tick], mode="wrap")   # "wrap": no buffered copy
 
+    def block(self, first_tick: int, rows: np.ndarray, timings: np.ndarray) -> None:
+        rows.take(self._take, axis=1, out=self._values[first_tick:first_tick + len(rows)],
+                  mode="wrap")
+
     def end(self, status: str, reason: str, last_tick: int) -> None:
         """The metrics of ticks 0 to ``last_tick``; the kept values are released."""
         self.metrics = metrics_of(self._frame(last_tick + 1), self.record)

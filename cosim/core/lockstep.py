@@ -11,6 +11,16 @@ Tick k is t = k * dt (integer ticks, time is never accumulated). Each tick:
 
 Neither side runs ahead: the plant waits for the commands, the controller for
 the next sensor frame (the dissertation's blocking UDP exchange, Section 5.1).
+
+Two loops run these steps. Over shared memory with an FMU plant, and when every
+observer takes blocks (``block``), the compiled one (``cosim.core.native.shm_ticks``)
+runs ``TRAJECTORY_BLOCK`` ticks per call in C, the observers told of each block
+after it; otherwise the Python loop, tick by tick, is the reference: the same
+calls of the plant's binary, the same frames, bit-identical results. A block that
+ends early (a plant error, an error frame, a timeout) raises what the Python loop
+raises at that tick, after the observers were told of the ticks before it; an
+interrupt (Ctrl-C) is seen at the end of the block in progress, whose ticks are
+then not recorded.
 The objects of the set-up are frozen out of Python's garbage collection for
 the loop (``gc.freeze``): a full collection of them stalled a tick by 80-180 ms
 once in a minute's run.
@@ -32,6 +42,8 @@ from controller.signals import Signal, selector, signals
 
 from . import handshake
 from .controller_link import ControllerLink
+from .native import shm_ticks
+from .native.shm_ticks import TIMINGS, ShmTicks
 from .frames import END_OF_RUN, CommandFrame, ControllerFailed, FrameError, SensorFrame
 from .observer import LoopObserver
 from .plant import FmuPlant, PlantError
@@ -69,6 +81,7 @@ class Lockstep:
         self.columns = self.sensors + commands + tuple(
             Signal(f"diag.{s.name}", s.unit, s.description) for s in self.ports.diagnostics)
         self.row = np.zeros(len(self.columns), dtype="<f8")
+        self.tick_loop = ""
         n_plant, n_sensors = len(plant.output_names), len(self.sensors)
         plant.bind_outputs(self.row[:n_plant])
         self.reference = self.row[n_plant:n_sensors]
@@ -85,43 +98,99 @@ class Lockstep:
 
     def run(self, observers: Sequence[LoopObserver]) -> tuple[str, str, int]:
         """Every tick, then end-of-run to the controller; ``(status, reason, last completed
-        tick)``. Each observer that started is told the end, however the loop ends."""
-        tick, last = -1, -1       # the tick in progress, the last one the observers were told of
-        plant, channel, row, n_ticks = self.plant, self.link.channel, self.row, self.scenario.n_ticks
-        sensor_frame, command_frame, clock = self.sensor_frame, self.command_frame, time.perf_counter_ns
-        timeout = self.scenario.bus.timeout
+        tick)``. Each observer that started is told the end, however the loop ends.
+        ``tick_loop`` says afterwards which loop ran the ticks, and why not the compiled one."""
+        self._tick, self._last = -1, -1   # the tick in progress, the last one the observers were told of
         status, reason, started = "aborted", "the loop raised", []
+        compiled = self._compiled_ticks(observers)    # (built on first use: before any timing)
         gc.freeze()     # the set-up's objects: no garbage collection scans them during the ticks
         try:
             for observer in observers:
-                observer.start(self.columns, self.dt, n_ticks)
+                observer.start(self.columns, self.dt, self.scenario.n_ticks)
                 started.append(observer)
-            notify = tuple(observer.tick for observer in observers)
-            for tick in range(n_ticks):
-                if tick % TRAJECTORY_BLOCK == 0:
-                    references = self.trajectory.block(min(TRAJECTORY_BLOCK, n_ticks - tick))
-                plant.read_outputs()
-                self.reference[:] = references[tick % TRAJECTORY_BLOCK]
-                payload = sensor_frame.encode(tick)
-                t0 = clock()
-                channel.send(payload)
-                reply = channel.recv(timeout)
-                t1 = clock()
-                compute_ns = command_frame.decode(reply, tick)
-                plant.write_commands()
-                plant.step(tick)
-                t2 = clock()
-                for tick_done in notify:
-                    tick_done(tick, row, t2 - t1, t1 - t0, compute_ns)
-                last = tick
+            if isinstance(compiled, ShmTicks):
+                self.tick_loop = "compiled (cosim/core/native/shm_ticks.c)"
+                self._block_by_block(compiled, observers)
+            else:
+                self.tick_loop = f"python ({compiled})"
+                self._tick_by_tick(observers)
             self._end_session()
             status, reason = "completed", ""
         except (KeyboardInterrupt, FrameError, ControllerFailed, PlantError, TransportError) as err:
-            reason = self._abort_reason(err, tick)
+            reason = self._abort_reason(err, self._tick)
         finally:
             gc.unfreeze()
-            _tell_the_end(started, status, reason, last)
-        return status, reason, last
+            _tell_the_end(started, status, reason, self._last)
+        return status, reason, self._last
+
+    def _compiled_ticks(self, observers: Sequence[LoopObserver]) -> ShmTicks | str:
+        """The compiled loop of this run, or why the ticks run in Python."""
+        tick_by_tick = [type(o).__name__ for o in observers if not hasattr(o, "block")]
+        if tick_by_tick:
+            return f"observed tick by tick: {', '.join(tick_by_tick)}"
+        return ShmTicks.for_run(self.plant, self.link.channel, len(self.reference),
+                                len(self.command_frame.values), self.dt, self.scenario.bus.timeout)
+
+    def _tick_by_tick(self, observers: Sequence[LoopObserver]) -> None:
+        """The reference loop: each tick in Python, each observer told of it by ``tick``."""
+        plant, channel, row, n_ticks = self.plant, self.link.channel, self.row, self.scenario.n_ticks
+        sensor_frame, command_frame, clock = self.sensor_frame, self.command_frame, time.perf_counter_ns
+        timeout = self.scenario.bus.timeout
+        notify = tuple(observer.tick for observer in observers)
+        for tick in range(n_ticks):
+            self._tick = tick
+            if tick % TRAJECTORY_BLOCK == 0:
+                references = self.trajectory.block(min(TRAJECTORY_BLOCK, n_ticks - tick))
+            plant.read_outputs()
+            self.reference[:] = references[tick % TRAJECTORY_BLOCK]
+            payload = sensor_frame.encode(tick)
+            t0 = clock()
+            channel.send(payload)
+            reply = channel.recv(timeout)
+            t1 = clock()
+            compute_ns = command_frame.decode(reply, tick)
+            plant.write_commands()
+            plant.step(tick)
+            t2 = clock()
+            for tick_done in notify:
+                tick_done(tick, row, t2 - t1, t1 - t0, compute_ns)
+            self._last = tick
+
+    def _block_by_block(self, compiled: ShmTicks, observers: Sequence[LoopObserver]) -> None:
+        """The same ticks TRAJECTORY_BLOCK at a time in C (``ShmTicks``), each observer told
+        of a block by ``block``; a block that ends early raises what the Python loop would."""
+        n_ticks = self.scenario.n_ticks
+        rows = np.zeros((TRAJECTORY_BLOCK, len(self.columns)))
+        timings = np.zeros((TRAJECTORY_BLOCK, len(TIMINGS)), dtype=np.int64)
+        notify = tuple(observer.block for observer in observers)
+        for first in range(0, n_ticks, TRAJECTORY_BLOCK):
+            n = min(TRAJECTORY_BLOCK, n_ticks - first)
+            references = np.ascontiguousarray(self.trajectory.block(n))
+            self._tick = first
+            done = compiled.run(first, references, rows[:n], timings[:n])
+            if done:
+                for block_done in notify:
+                    block_done(first, rows[:done], timings[:done])
+                self._last = first + done - 1
+            if done < n:
+                self._tick = first + done
+                raise self._block_failure(compiled, rows[done])
+
+    def _block_failure(self, compiled: ShmTicks, row: np.ndarray) -> Exception:
+        """The error of the tick that ended a compiled block (``row``: its row so far)."""
+        status, tick, plant = compiled.status, self._tick, self.plant
+        if status == shm_ticks.OUTPUTS_FAILED:
+            return plant.outputs_error()
+        if status == shm_ticks.NOT_FINITE:
+            return plant.not_finite_error(row[:len(plant.output_names)])
+        if status == shm_ticks.NO_REPLY:
+            return TransportTimeout(f"no reply within {self.scenario.bus.timeout:g} s")
+        if status == shm_ticks.NOT_A_COMMAND:
+            self.command_frame.decode(self.link.channel.reply_payload(), tick)   # raises why
+            return FrameError(f"the command frame of tick {tick} changed while it was read")
+        if status == shm_ticks.COMMANDS_FAILED:
+            return plant.commands_error()
+        return plant.step_error(tick, compiled.detail)
 
     def _abort_reason(self, err: BaseException, tick: int) -> str:
         if isinstance(err, KeyboardInterrupt):

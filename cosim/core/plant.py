@@ -17,7 +17,7 @@ import functools
 import math
 import shutil
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 from fmpy import extract
@@ -46,6 +46,16 @@ class PlantError(RuntimeError):
 
 class PlantParameterError(ValueError):
     """A parameter given for the plant does not exist in the FMU (message names it)."""
+
+
+class BinaryPorts(NamedTuple):
+    """``FmuPlant.binary_ports``: addresses, and the value references of two ports."""
+    component: int
+    get_real: int
+    set_real: int
+    do_step: int
+    output_vrs: ctypes.Array
+    command_vrs: ctypes.Array
 
 
 class FmuPlant:
@@ -130,10 +140,9 @@ class FmuPlant:
         """Read the output port into its buffer; PlantError if any value is not finite."""
         port = self._outputs
         if self._get_real(self._component_arg, *port.arguments) != 0:
-            raise PlantError(f"fmi2GetReal failed on the outputs{self._said()}")
+            raise self.outputs_error()
         if not math.isfinite(port.values.dot(port.zeros)):  # 0 * inf and 0 * nan are nan
-            bad = [n for n, v in zip(self.output_names, port.values) if not np.isfinite(v)]
-            raise PlantError(f"plant output(s) not finite: {', '.join(bad)}")
+            raise self.not_finite_error(port.values)
 
     def set_inputs(self, values: Sequence[float]) -> None:
         """The input port, in ``input_names`` order."""
@@ -151,14 +160,35 @@ class FmuPlant:
         """Set the inputs bound by ``bind_commands`` from their buffer."""
         port = self._commands
         if self._set_real(self._component_arg, *port.arguments) != 0:
-            raise PlantError(f"fmi2SetReal failed on the inputs{self._said()}")
+            raise self.commands_error()
 
     def step(self, tick: int) -> None:
         """Advance from ``t = tick*dt`` to ``(tick+1)*dt``."""
         status = self._do_step(self._component, tick * self.step_size, self.step_size, 1)
         if status != 0:
-            raise PlantError(f"fmi2DoStep failed at tick {tick} (status {status}){self._said()}"
-                             f"{self._non_finite()}")
+            raise self.step_error(tick, status)
+
+    def outputs_error(self) -> PlantError:
+        return PlantError(f"fmi2GetReal failed on the outputs{self._said()}")
+
+    def not_finite_error(self, outputs: np.ndarray) -> PlantError:
+        bad = [n for n, v in zip(self.output_names, outputs) if not np.isfinite(v)]
+        return PlantError(f"plant output(s) not finite: {', '.join(bad)}")
+
+    def commands_error(self) -> PlantError:
+        return PlantError(f"fmi2SetReal failed on the inputs{self._said()}")
+
+    def step_error(self, tick: int, status: int) -> PlantError:
+        return PlantError(f"fmi2DoStep failed at tick {tick} (status {status}){self._said()}"
+                          f"{self._non_finite()}")
+
+    def binary_ports(self) -> BinaryPorts:
+        """What a compiled tick loop calls (``cosim.core.native.shm_ticks``): the addresses
+        of the component, ``fmi2GetReal``, ``fmi2SetReal`` and ``fmi2DoStep`` (the
+        signatures of FMI 2.0), and the value references of the outputs and of the inputs
+        bound by ``bind_commands``, as ctypes arrays (kept alive by this plant)."""
+        return BinaryPorts(self._component, _address(self._get_real), _address(self._set_real),
+                           _address(self._do_step), self._outputs.vrs, self._commands.vrs)
 
     def _said(self) -> str:
         """``: <the FMU's last error message>``, or '' if it logged none."""
@@ -197,6 +227,10 @@ class FmuPlant:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _address(function: ctypes._CFuncPtr) -> int:
+    return ctypes.cast(function, ctypes.c_void_p).value
 
 
 def _untyped(dll: ctypes.CDLL, name: str) -> ctypes._CFuncPtr:

@@ -40,6 +40,9 @@ class ProgressBar:
             self._next_report = time.perf_counter() + INTERVAL_S
             self._show((tick + 1) * self._dt)
 
+    def block(self, first_tick: int, rows: np.ndarray, timings: np.ndarray) -> None:
+        self.tick(first_tick + len(rows) - 1, rows[-1], 0, 0, 0)
+
     def end(self, status: str, reason: str, last_tick: int) -> None:
         self._show((last_tick + 1) * self._dt)
         self._bar.close()

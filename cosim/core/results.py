@@ -114,9 +114,26 @@ class ResultWriter:
         group.rows[group.filled] = row
         group.filled += 1
         if group.filled == len(group.ticks):
-            self._full.put(group)
-            self._group = self._free.get()
-            self._raise_failure()
+            self._hand_over()
+
+    def append_rows(self, ticks: np.ndarray, rows: np.ndarray) -> None:
+        """``append`` of each tick and row, in order: the same row groups and files."""
+        done = 0
+        while done < len(ticks):
+            group = self._group
+            n = min(len(ticks) - done, len(group.ticks) - group.filled)
+            group.ticks[group.filled:group.filled + n] = ticks[done:done + n]
+            group.rows[group.filled:group.filled + n] = rows[done:done + n]
+            group.filled += n
+            done += n
+            if group.filled == len(group.ticks):
+                self._hand_over()
+
+    def _hand_over(self) -> None:
+        """The full row group to the writer thread, the other buffer current."""
+        self._full.put(self._group)
+        self._group = self._free.get()
+        self._raise_failure()
 
     def close(self) -> int:
         """Write what is left, wait for the writer thread and close the files; the number of
@@ -193,6 +210,11 @@ class ResultRecorder:
              controller_ns: int) -> None:
         if tick % self.every == 0:
             self._append(tick, row)
+
+    def block(self, first_tick: int, rows: np.ndarray, timings: np.ndarray) -> None:
+        skip = -first_tick % self.every          # the block's first kept row
+        kept = rows[skip::self.every]
+        self._writer.append_rows(first_tick + skip + self.every * np.arange(len(kept)), kept)
 
     def end(self, status: str, reason: str, last_tick: int) -> None:
         self.rows = self._writer.close()

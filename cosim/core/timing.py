@@ -64,6 +64,15 @@ class TickTimer:
         self._tick_end_ns[k] = time.perf_counter_ns()
         self.count = k + 1
 
+    def block(self, first_tick: int, rows: np.ndarray, timings: np.ndarray) -> None:
+        """A block's durations and tick ends, measured by the compiled loop."""
+        k, n = self.count, len(timings)
+        self._plant_ns[k:k + n] = timings[:, 0]
+        self._round_trip_ns[k:k + n] = timings[:, 1]
+        self._controller_ns[k:k + n] = timings[:, 2]
+        self._tick_end_ns[k:k + n] = timings[:, 3]
+        self.count = k + n
+
     def end(self, status: str, reason: str, last_tick: int) -> None:
         pass
 

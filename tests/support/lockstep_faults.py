@@ -2,7 +2,8 @@
 
 Usage: python lockstep_faults.py ENDPOINT MODE TICK, with MODE one of
 ``die`` (the process exits), ``hang`` (stops answering), ``wrong-tick`` (echoes
-tick + 1), ``short`` (a frame one byte short). Before TICK it behaves exactly
+tick + 1), ``short`` (a frame one byte short), ``error`` (an error frame, as a
+controller whose step raised). Before TICK it behaves exactly
 like the real controller session (whatever controller the handshake names).
 """
 
@@ -36,6 +37,8 @@ class FaultySession(ControllerSession):
             time.sleep(3600)
         if self.mode == "wrong-tick":
             return (tick + 1).to_bytes(8, "little") + reply[8:]
+        if self.mode == "error":
+            return self._command.encode_error(tick, "the controller failed on purpose")
         return reply[:-1]
 
 

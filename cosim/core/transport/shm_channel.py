@@ -100,10 +100,12 @@ class _Slot:
     repeat their length, so a read is then one copy out of the block.
     """
 
-    __slots__ = ("meta", "data", "capacity", "checked", "seq_address", "_length", "_view")
+    __slots__ = ("meta", "data", "capacity", "checked", "address", "seq_address", "_length",
+                 "_view")
 
     def __init__(self, buf: memoryview, offset: int, capacity: int, checked: bool):
         self.meta = buf[offset:offset + ALIGN].cast("Q")
+        self.address = futex.address_of(buf, offset)
         self.data = buf[offset + ALIGN:offset + ALIGN + capacity]
         self.capacity = capacity
         self.checked = checked
@@ -298,6 +300,28 @@ class ShmConnectChannel(_ShmChannel):
             raise TransportTimeout(f"{self.endpoint}: no reply within {timeout:g} s (request {self._seq})")
         self._received()
         return reply
+
+    def compiled_slots(self) -> tuple[int, int] | None:
+        """The addresses of the request and the reply slot, for a writer of requests in C
+        (``cosim.core.native.shm_ticks``) that keeps this protocol; None while the block
+        is not attached or when it is checked (CRCs: not a TSO machine)."""
+        if (self._slots is None and not self._try_attach()) or self._slots[0].checked:
+            return None
+        return self._slots[0].address, self._slots[1].address
+
+    @property
+    def request_seq(self) -> int:
+        """The seq of the last request published; a compiled writer sets it after it
+        published more."""
+        return self._seq
+
+    @request_seq.setter
+    def request_seq(self, seq: int) -> None:
+        self._seq = seq
+
+    def reply_payload(self) -> bytes:
+        """The payload of the reply slot as it is (what the compiled writer did not accept)."""
+        return self._slots[1].read(self._seq) or b""
 
     def _publish(self, payload: bytes) -> None:
         slot = self._slots[0]
