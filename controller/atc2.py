@@ -270,6 +270,15 @@ class Atc2Controller(Controller):
         self.recover = params.fdir == "recover"
         self._T_steer = np.zeros(6)
 
+    def step_into(self, tick: int, u: np.ndarray, commands: np.ndarray,
+                  diagnostics: np.ndarray) -> None:
+        """The compiled kernel writes the commands into ``commands`` (its diagnostics, in
+        ``diagnostics`` order, into its own array, then copied): two copies fewer."""
+        if self.kernel is None:
+            return super().step_into(tick, u, commands, diagnostics)
+        self.kernel.step_vector(tick, u, commands, self._kernel_diagnostics)
+        diagnostics[:] = self._kernel_diagnostics
+
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
         if self.kernel is not None:
             self.kernel.step_vector(tick, u, self._commands, self._kernel_diagnostics)

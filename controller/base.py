@@ -71,3 +71,12 @@ class Controller(abc.ABC):
     def diagnostic_values(self) -> np.ndarray:
         """Diagnostics of the last step, in ``diagnostics`` order."""
         return np.empty(0)
+
+    def step_into(self, tick: int, u: np.ndarray, commands: np.ndarray,
+                  diagnostics: np.ndarray) -> None:
+        """``step`` and ``diagnostic_values`` written into the caller's arrays (float64,
+        contiguous, one per output and per diagnostic: the session's command frame). A
+        controller whose step computes into arrays of its own may write there directly."""
+        commands[:] = self.step(tick, u)
+        if diagnostics.size:
+            diagnostics[:] = self.diagnostic_values()

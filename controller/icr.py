@@ -109,6 +109,15 @@ class IcrController(Controller):
         self.integral = np.zeros(3)          # int (y* - y) dt
         self.delta = np.zeros(6)
 
+    def step_into(self, tick: int, u: np.ndarray, commands: np.ndarray,
+                  diagnostics: np.ndarray) -> None:
+        """The compiled kernel writes the commands into ``commands`` (its diagnostics into
+        its own array, then copied): two copies fewer."""
+        if self.kernel is None:
+            return super().step_into(tick, u, commands, diagnostics)
+        self.kernel.step_vector(tick, u, commands, self.diag.values)
+        diagnostics[:] = self.diag.values
+
     def step(self, tick: int, u: np.ndarray) -> np.ndarray:
         if self.kernel is not None:
             self.kernel.step_vector(tick, u, self._commands, self.diag.values)

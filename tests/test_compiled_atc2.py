@@ -172,3 +172,21 @@ def test_a_fresh_process_steps_within_five_seconds_of_importing_with_a_warm_cach
     seconds = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                    check=True).stdout)
     assert seconds < 5.0
+
+
+@pytest.mark.parametrize("params", [{"compiled": True},
+                                    {"compiled": True, "allocation": "constrained"}, {}])
+def test_step_into_writes_what_step_and_diagnostic_values_return(params):
+    """The session's call (commands and diagnostics written into its frame) against the
+    controller's ``step`` and ``diagnostic_values``: 300 ticks, equal bit for bit."""
+    u = synthetic_inputs(300)
+    by_return, into = Atc2Controller(), Atc2Controller()
+    for controller in (by_return, into):
+        controller.reset(Atc2Parameters(**params), DT)
+    commands, diagnostics = np.empty(len(COMMANDS)), np.empty(len(into.diagnostics))
+    for tick, inputs in enumerate(u):
+        returned = by_return.step(tick, inputs), by_return.diagnostic_values()
+        into.step_into(tick, inputs, commands, diagnostics)
+        assert returned[0].tobytes() == commands.tobytes()
+        assert returned[1].tobytes() == diagnostics.tobytes()
+    assert np.ptp(returned[0]) > 0 and len(diagnostics) >= len(DIAGNOSTICS)

@@ -69,3 +69,19 @@ def test_ports_match_the_controller_and_named_inputs_give_the_same_step():
     flat.step(0, u, *a)
     named.step(0, dict(zip(INPUT_NAMES, u)), *b)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_step_into_writes_what_step_and_diagnostic_values_return(compiled):
+    """The session's call against ``step`` and ``diagnostic_values``: 1000 ticks, bit for bit."""
+    u = synthetic_inputs(1000)
+    by_return, into = IcrController(), IcrController()
+    for controller in (by_return, into):
+        controller.reset(IcrParameters(compiled=compiled), DT)
+    commands, diagnostics = np.empty(12), np.empty(N_DIAGNOSTICS)
+    for tick, inputs in enumerate(u):
+        returned = by_return.step(tick, inputs), by_return.diagnostic_values()
+        into.step_into(tick, inputs, commands, diagnostics)
+        assert returned[0].tobytes() == commands.tobytes()
+        assert returned[1].tobytes() == diagnostics.tobytes()
+    assert np.ptp(returned[0]) > 0

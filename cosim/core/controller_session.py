@@ -54,9 +54,7 @@ class ControllerSession:
             # the handshake's selector is always in range: mode "clip" does not buffer ``out``
             # as "raise" does (with the np.take function's dispatch, 1.8 us per tick against 0.4)
             self._sensor.values.take(self._select, out=self._inputs, mode="clip")
-            self._outputs[:] = self.controller.step(tick, self._inputs)
-            if self._diagnostics.size:
-                self._diagnostics[:] = self.controller.diagnostic_values()
+            self.controller.step_into(tick, self._inputs, self._outputs, self._diagnostics)
         except Exception as err:        # any failure of the controller's code ends the run
             return self._command.encode_error(tick, self._fail("step", err))
         compute_ns = time.perf_counter_ns() - start
