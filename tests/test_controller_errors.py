@@ -101,16 +101,18 @@ def test_controller_params_lists_every_parameter():
     assert ">= 1" in by_name["update_every"]
 
 
-def _attached_run(tmp_path: Path, controller: str) -> tuple[subprocess.CompletedProcess, float, int]:
-    """``run`` of the rig against a ``controller serve`` over ZeroMQ, both with the failing
-    controllers registered; (result, seconds the run took, exit code of the controller side)."""
-    endpoint = free_endpoint("zmq")
+def _attached_run(tmp_path: Path, controller: str, kind: str = "zmq"
+                  ) -> tuple[subprocess.CompletedProcess, float, int]:
+    """``run`` of the rig against a ``controller serve`` over ZeroMQ (or ``kind``), both with
+    the failing controllers registered; (result, seconds the run took, exit code of the
+    controller side)."""
+    endpoint = free_endpoint(kind)
     server = subprocess.Popen([sys.executable, str(FAILING), "controller", "serve",
                                "--endpoint", endpoint], cwd=REPO)
     try:
         start = time.monotonic()
         result = subprocess.run([sys.executable, str(FAILING), "run", "scenarios/rig_openloop.toml",
-                                 "--controller", controller, "--transport", "zmq", "--attach",
+                                 "--controller", controller, "--transport", kind, "--attach",
                                  endpoint, "--stop-time", "1", "--out", str(tmp_path / "run")],
                                 cwd=REPO, capture_output=True, text=True, timeout=60)
         return result, time.monotonic() - start, server.wait(10)
@@ -148,8 +150,9 @@ def test_a_controller_process_that_exits_before_the_handshake_ends_the_start_at_
     assert record["status"] == "aborted" and "exited with code 2" in record["reason"]
 
 
-def test_a_controller_failing_in_step_aborts_the_run_and_keeps_the_completed_ticks(tmp_path):
-    result, _, server_code = _attached_run(tmp_path, "test-fails-in-step")
+@pytest.mark.parametrize("kind", ["zmq", "shm"])   # shm: the error frame written in place
+def test_a_controller_failing_in_step_aborts_the_run_and_keeps_the_completed_ticks(tmp_path, kind):
+    result, _, server_code = _attached_run(tmp_path, "test-fails-in-step", kind)
     reason = f"tick {FAILING_TICK}: controller test-fails-in-step: step: ValueError: {STEP_MESSAGE}"
     assert result.returncode == 1 and server_code == 1
     assert "Traceback" not in result.stderr

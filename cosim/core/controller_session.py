@@ -5,6 +5,10 @@ handshake (creates and resets the controller, checks its ports against the
 offered signals), then one command frame per sensor frame, until the
 end-of-run message. ``serve`` runs a session over a bus channel in the
 controller's own process; the ``inproc`` transport calls ``handle`` directly.
+Over shared memory, after the handshake, ``serve`` has the session answer in
+place (``handle_in_place``): the sensor values are read and the commands and
+diagnostics written where they lie in the channel's slots (``FramesInPlace``),
+the same frames without a copy of either payload.
 
 A controller that fails does not take the session down: invalid parameters
 (``controller atc2: params.solver: 'foo': ...``) or an exception in ``reset``
@@ -27,13 +31,17 @@ from controller.parameters import validate_parameters
 from controller.signals import selector
 
 from . import handshake
-from .frames import END_OF_RUN, CommandFrame, SensorFrame
+from .frames import END_OF_RUN, CommandFrame, FramesInPlace, SensorFrame
 
 
 class ControllerSession:
     """One session; ``serves`` pins the controller name a handshake may ask for.
 
-    ``failure`` is the one line that ended the session early, else empty."""
+    ``failure`` is the one line that ended the session early, else empty.
+    ``answers_in_place``: ``serve`` may have it answer in place (a session that rewrites
+    the replies of ``handle`` sets it False)."""
+
+    answers_in_place = True
 
     def __init__(self, serves: str | None = None):
         self.serves = serves
@@ -41,6 +49,7 @@ class ControllerSession:
         self.finished = False
         self.failure = ""
         self.name = ""
+        self._in_place: FramesInPlace | None = None
 
     def handle(self, payload: bytes) -> bytes:
         if self.controller is None:
@@ -59,6 +68,36 @@ class ControllerSession:
             return self._command.encode_error(tick, self._fail("step", err))
         compute_ns = time.perf_counter_ns() - start
         return self._command.encode(tick, compute_ns)
+
+    def frames_in_place(self, request: memoryview, reply: memoryview) -> None:
+        """After the handshake: answer from now on by ``handle_in_place`` in these buffers
+        (ValueError if a frame does not fit them)."""
+        frames = FramesInPlace(request, reply, len(self._sensor.values), len(self._command.values))
+        n = len(self._outputs)
+        self._in_place, self._answer = frames, (frames.answer[:n], frames.answer[n:])
+
+    def handle_in_place(self, length: int) -> int:
+        """``handle`` of the request of ``length`` bytes in the request buffer; the length of
+        the reply it wrote into the reply buffer (0: the end of the run, answered)."""
+        if length == 0:
+            self.finished = True
+            return 0
+        frames = self._in_place
+        start = time.perf_counter_ns()
+        tick = frames.tick(length)
+        try:
+            frames.sensors.take(self._select, out=self._inputs, mode="clip")
+            self.controller.step_into(tick, self._inputs, *self._answer)
+        except Exception as err:        # any failure of the controller's code ends the run
+            return frames.failed(tick, self._fail("step", err))
+        return frames.answered(tick, time.perf_counter_ns() - start)
+
+    def release_in_place(self) -> None:
+        """Drop the views of the buffers of ``frames_in_place`` (before their channel closes)."""
+        if self._in_place is not None:
+            self._answer = None
+            self._in_place.release()
+            self._in_place = None
 
     def _open(self, payload: bytes) -> bytes:
         try:
@@ -115,16 +154,38 @@ def serve(channel, session: ControllerSession | None = None, poll_s: float = 1.0
     from .transport import TransportTimeout
     session = session or ControllerSession()
     parent, silent_since = os.getppid(), time.monotonic()
-    while not session.finished:
-        try:
-            request = channel.recv(poll_s)
-        except TransportTimeout:
-            if os.getppid() != parent or time.monotonic() - silent_since > idle_timeout_s:
-                return 1
-            continue
-        silent_since = time.monotonic()
-        opening = session.controller is None
-        channel.send(session.handle(request))
-        if opening and session.controller is not None:
-            gc.freeze()     # the process's objects after the handshake: not scanned per tick
+    in_place = False
+    try:
+        while not session.finished:
+            try:
+                request = channel.recv_in_place(poll_s) if in_place else channel.recv(poll_s)
+            except TransportTimeout:
+                if os.getppid() != parent or time.monotonic() - silent_since > idle_timeout_s:
+                    return 1
+                continue
+            silent_since = time.monotonic()
+            if in_place:
+                channel.send_in_place(session.handle_in_place(request))
+                continue
+            opening = session.controller is None
+            channel.send(session.handle(request))
+            if opening and session.controller is not None:
+                gc.freeze()     # the process's objects after the handshake: not scanned per tick
+                in_place = _answer_in_place(channel, session)
+    finally:
+        session.release_in_place()
     return 2 if session.controller is None else 1 if session.failure else 0
+
+
+def _answer_in_place(channel, session: ControllerSession) -> bool:
+    """Whether the session now answers in the channel's slots (a shared-memory channel
+    whose slots allow it, a session that may, frames that fit)."""
+    slots = getattr(channel, "slots_in_place", None)
+    buffers = slots() if slots is not None and session.answers_in_place else None
+    if buffers is None:
+        return False
+    try:
+        session.frames_in_place(*buffers)
+    except ValueError:
+        return False
+    return True

@@ -115,3 +115,43 @@ class CommandFrame(_Frame):
                              f"got tick {tick}")
         self._take_values(payload)
         return compute_ns
+
+
+class FramesInPlace:
+    """The controller side's sensor and command frames where they lie, in a request and a
+    reply buffer (the slots of a shared-memory channel, ``slots_in_place``): the sensor
+    values read and the answer written there, only the header words stored; no payload
+    is copied. The layouts are those of ``SensorFrame`` and ``CommandFrame``; ``release``
+    drops every view of the buffers (before their channel closes)."""
+
+    def __init__(self, request: memoryview, reply: memoryview, n_sensors: int, n_answer: int):
+        self.sensor_bytes, self.command_bytes = 8 * (1 + n_sensors), 8 * (2 + n_answer)
+        if self.sensor_bytes > len(request) or self.command_bytes > len(reply):
+            raise ValueError("a frame does not fit its buffer")
+        self._request_tick = np.frombuffer(request, "<u8", 1, 0)
+        self.sensors = np.frombuffer(request, "<f8", n_sensors, 8)
+        self._reply_header = np.frombuffer(reply, "<u8", 2, 0)
+        self.answer = np.frombuffer(reply, "<f8", n_answer, 16)
+        self._reply = reply
+
+    def tick(self, length: int) -> int:
+        """The tick of the sensor frame of ``length`` bytes in the request buffer."""
+        if length != self.sensor_bytes:
+            raise FrameError(f"malformed sensor frame: {length} bytes, expected {self.sensor_bytes}")
+        return int(self._request_tick[0])
+
+    def answered(self, tick: int, compute_ns: int) -> int:
+        """The header of the command frame answering ``tick`` stored before ``answer``; the
+        frame's length."""
+        self._reply_header[0], self._reply_header[1] = tick, compute_ns
+        return self.command_bytes
+
+    def failed(self, tick: int, message: str) -> int:
+        """The error frame answering ``tick`` in the reply buffer; its length."""
+        text = message.encode()[:len(self._reply) - 16]
+        self._reply_header[0], self._reply_header[1] = tick, FAILED
+        self._reply[16:16 + len(text)] = text
+        return 16 + len(text)
+
+    def release(self) -> None:
+        del self._request_tick, self.sensors, self._reply_header, self.answer, self._reply

@@ -18,6 +18,8 @@ from cosim.core.transport import listen
 
 
 class FaultySession(ControllerSession):
+    answers_in_place = False     # its faults rewrite the replies of handle
+
     def __init__(self, mode: str, at_tick: int):
         super().__init__()
         self.mode, self.at_tick, self.ticks = mode, at_tick, 0

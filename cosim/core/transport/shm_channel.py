@@ -114,12 +114,17 @@ class _Slot:
         self._length, self._view = 0, self.data[:0]
 
     def write(self, seq: int, payload: bytes) -> None:
-        """Copy the payload, then length (and CRC), then publish ``seq``; wake a sleeping reader."""
+        """Copy the payload, then ``publish`` it."""
         n = len(payload)
         self.data[:n] = payload
+        self.publish(seq, n)
+
+    def publish(self, seq: int, n: int) -> None:
+        """The ``n`` bytes at the start of the payload area as message ``seq``: length (and
+        CRC), then ``seq``; wake a sleeping reader."""
         self.meta[LENGTH] = n
         if self.checked:
-            self.meta[CRC] = zlib.crc32(payload, seq & 0xFFFFFFFF)
+            self.meta[CRC] = zlib.crc32(self.data[:n], seq & 0xFFFFFFFF)
         self.meta[SEQ] = seq
         if self.meta[SLEEPING]:
             futex.wake(self.seq_address)
@@ -260,6 +265,36 @@ class ShmListenChannel(_ShmChannel):
         if len(payload) > slot.capacity:
             raise self._too_big(payload)
         slot.write(self._seq, payload)
+        self._sent()
+
+    def slots_in_place(self) -> tuple[memoryview, memoryview] | None:
+        """The payload areas of the request and the reply slot, for a session that reads each
+        request and writes its reply where they lie (``recv_in_place``, ``send_in_place``):
+        no copy of either. Lockstep keeps that safe: the peer rewrites the request slot only
+        after it read the reply, and reads the reply only once it is published. None for a
+        checked block (its CRCs are for the copying calls). Whoever holds views of the two
+        must drop them before the channel closes."""
+        if self._slots[0].checked:
+            return None
+        return self._slots[0].data, self._slots[1].data
+
+    def recv_in_place(self, timeout: float) -> int:
+        """``recv`` that leaves the request in the request slot; its length in bytes."""
+        self._begin_recv()
+        slot, seq = self._slots[0], self._seq + 1
+        meta = slot.meta
+        if meta[SEQ] != seq and not self._spin(meta, seq) \
+                and not self._sleep(slot, seq, time.perf_counter() + timeout):
+            raise TransportTimeout(f"{self.endpoint}: no request within {timeout:g} s")
+        self._seq = seq
+        self._received()
+        return meta[LENGTH]
+
+    def send_in_place(self, length: int) -> None:
+        """``send`` of the ``length`` bytes written at the start of the reply slot."""
+        if not self._may_send:
+            raise self._out_of_turn("send")
+        self._slots[1].publish(self._seq, length)
         self._sent()
 
     def _release(self) -> None:
