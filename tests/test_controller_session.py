@@ -1,5 +1,6 @@
 """The controller side of a session: answering in place in a shared-memory channel's slots
-(``serve`` after the handshake) gives the frames that answering by copy gives."""
+or a UDP channel's datagram buffers (``serve`` after the handshake) gives the frames that
+answering by copy gives."""
 
 from __future__ import annotations
 
@@ -73,16 +74,18 @@ class FailsAtTick(ControllerSession):
         self.controller.step_into = failing
 
 
-def test_serve_over_shm_answers_in_place_and_releases_the_slots():
-    """``serve`` in a thread on the listen side of a shm channel: the handshake by copy,
+@pytest.mark.parametrize("kind", ["shm", "udp"])
+def test_serve_answers_in_place_and_releases_the_slots(kind):
+    """``serve`` in a thread on the listen side of a shm or UDP channel: the handshake by copy,
     then ticks answered in place (their values those of a session answering by copy), the
     end of the run answered; serve returns 0 and the channel closes (no view of its slots
     left). A controller failing at tick 5 answers with an error frame, in place."""
     for session, last in ((ControllerSession(), 40), (FailsAtTick(), 5)):
-        endpoint = free_endpoint("shm")
+        endpoint = free_endpoint(kind)
         reference = opened(ControllerSession())
         with listen(endpoint) as server:
-            code = []
+            code, taken_in_place, recv_in_place = [], [], server.recv_in_place
+            server.recv_in_place = lambda timeout: taken_in_place.append(1) or recv_in_place(timeout)
             thread = threading.Thread(target=lambda: code.append(serve(server, session, 0.2)))
             thread.start()
             with connect(endpoint) as client:
@@ -108,8 +111,10 @@ def test_serve_over_shm_answers_in_place_and_releases_the_slots():
             assert not thread.is_alive()
             assert code == [1 if isinstance(session, FailsAtTick) else 0]
             assert session._in_place is None
+            assert len(taken_in_place) >= last
         assert server._closed
 
 
 def reply_values(payload: bytes) -> bytes:
     return payload[16:]
+

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from cosim.core import native
-from cosim.core.native.shm_ticks import ShmTicks
+from cosim.core.native.compiled_ticks import CompiledTicks
 from cosim.core.orchestrator import run_scenario
 from cosim.core.scenario import load_scenario
 
@@ -29,22 +29,22 @@ def fresh_native(monkeypatch, tmp_path):
 
 
 def test_the_library_is_built_once_into_a_file_named_by_its_source(fresh_native):
-    first = fresh_native.library("shm_ticks")
-    built = list(fresh_native.BUILD_DIR.glob("shm_ticks-*.so"))
+    first = fresh_native.library("compiled_ticks")
+    built = list(fresh_native.BUILD_DIR.glob("compiled_ticks-*.so"))
     assert len(built) == 1 and not list(fresh_native.BUILD_DIR.glob(".*"))   # no partial left
-    assert fresh_native.library("shm_ticks") is first
-    assert hasattr(first, "cosim_shm_ticks")
+    assert fresh_native.library("compiled_ticks") is first
+    assert hasattr(first, "cosim_ticks")
 
 
 def test_without_gcc_the_reason_is_one_line_and_kept(fresh_native, monkeypatch):
     monkeypatch.setattr(native.shutil, "which", lambda name: None)
     for _ in range(2):
-        with pytest.raises(native.NativeUnavailable, match=r"^shm_ticks\.c: gcc is not on PATH$"):
-            fresh_native.library("shm_ticks")
+        with pytest.raises(native.NativeUnavailable, match=r"^compiled_ticks\.c: gcc is not on PATH$"):
+            fresh_native.library("compiled_ticks")
     monkeypatch.undo()
-    monkeypatch.setattr(native, "_LOADED", {"shm_ticks": native.NativeUnavailable("kept")})
+    monkeypatch.setattr(native, "_LOADED", {"compiled_ticks": native.NativeUnavailable("kept")})
     with pytest.raises(native.NativeUnavailable, match="^kept$"):
-        native.library("shm_ticks")
+        native.library("compiled_ticks")
 
 
 def test_a_source_that_does_not_compile_gives_gcc_s_first_line(fresh_native, monkeypatch, tmp_path):
@@ -58,7 +58,7 @@ def test_a_source_that_does_not_compile_gives_gcc_s_first_line(fresh_native, mon
 
 
 def test_other_transports_and_plants_say_why_the_compiled_loop_does_not_apply():
-    assert ShmTicks.for_run(object(), object(), 9, 12, 1e-3, 2.0) == "the plant is not an FMU plant"
+    assert CompiledTicks.for_run(object(), object(), 9, 12, 1e-3, 2.0) == "the plant is not an FMU plant"
 
 
 def test_without_gcc_a_shm_run_takes_the_python_loop_and_says_why(tmp_path, single_wheel_rig_fmu,
@@ -71,15 +71,15 @@ def test_without_gcc_a_shm_run_takes_the_python_loop_and_says_why(tmp_path, sing
     monkeypatch.setattr(native.shutil, "which", lambda name: None)
     python = run_scenario(scenario, single_wheel_rig_fmu, tmp_path / "python", transport="shm")
     loops = [json.loads((o.out_dir / "run.json").read_text())["tick_loop"] for o in (compiled, python)]
-    assert loops == ["compiled (cosim/core/native/shm_ticks.c)",
-                     "python (shm_ticks.c: gcc is not on PATH)"]
+    assert loops == ["compiled (cosim/core/native/compiled_ticks.c)",
+                     "python (compiled_ticks.c: gcc is not on PATH)"]
     assert compiled.status == python.status == "completed"
     files = [(o.out_dir / "results.parquet").read_bytes() for o in (compiled, python)]
     assert files[0] == files[1]
 
 
 def test_a_block_refuses_arrays_of_the_wrong_shape(tmp_path, single_wheel_rig_fmu):
-    """``ShmTicks.run`` checks its arrays before C writes into them."""
+    """``CompiledTicks.run`` checks its arrays before C writes into them."""
     from cosim.core.plant import FmuPlant
     from cosim.core.transport import listen, free_endpoint, connect
     endpoint = free_endpoint("shm")
@@ -87,8 +87,8 @@ def test_a_block_refuses_arrays_of_the_wrong_shape(tmp_path, single_wheel_rig_fm
             FmuPlant(single_wheel_rig_fmu, 1e-3) as plant:
         client.send(b"hello")
         assert server.recv(1.0) == b"hello"
-        ticks = ShmTicks.for_run(plant, client, 4, 3, 1e-3, 1.0)
-        assert isinstance(ticks, ShmTicks), ticks
+        ticks = CompiledTicks.for_run(plant, client, 4, 3, 1e-3, 1.0)
+        assert isinstance(ticks, CompiledTicks), ticks
         rows = np.zeros((5, ticks.n_columns + 1))
         with pytest.raises(ValueError, match="wrong shape"):
             ticks.run(0, np.zeros((5, 4)), rows, np.zeros((5, 4), dtype=np.int64))

@@ -141,7 +141,7 @@ def test_faulty_controller_aborts_and_keeps_every_completed_tick(tmp_path, singl
         assert values[:700].tobytes() == rows[name].tobytes(), name
     record = run_json(outcome)
     assert record["status"] == "aborted" and record["last_tick"] == 699 and record["rows"] == 700
-    assert record["tick_loop"].startswith("compiled" if kind == "shm" else "python")
+    assert record["tick_loop"].startswith("compiled" if kind in ("shm", "udp") else "python")
 
 
 @pytest.mark.parametrize("transport", ["inproc", "shm"])
@@ -156,7 +156,7 @@ def test_non_finite_plant_output_is_named(tmp_path, single_wheel_rig_fmu, transp
     assert "not finite: x, " in outcome.reason and "vx" in outcome.reason
     record = run_json(outcome)
     assert record["rows"] == 300
-    assert record["tick_loop"].startswith("compiled" if transport == "shm" else "python")
+    assert record["tick_loop"].startswith("compiled" if transport in ("shm", "udp") else "python")
 
 
 def cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
@@ -337,7 +337,7 @@ def test_icr_on_the_rover_plant_is_bit_identical_over_every_transport(tmp_path, 
     bit for bit (sensors, reference, commands, diagnostics)."""
     outcome = icr_run(tmp_path, rover_plant_fmu, transport, transport, extra=(f'bus.udp_poll="{udp_poll}"',))
     assert outcome.status == "completed", outcome.reason
-    assert run_json(outcome)["tick_loop"].startswith("compiled" if transport == "shm" else "python")
+    assert run_json(outcome)["tick_loop"].startswith("compiled" if transport in ("shm", "udp") else "python")
     rows = table(outcome)
     assert rows.keys() == icr_reference.keys()
     for name, values in icr_reference.items():
@@ -376,7 +376,7 @@ def test_the_compiled_loop_keeps_the_python_loop_s_files_and_metrics(tmp_path, r
     finally:
         orchestrator._in_order = in_order
     records = run_json(compiled), run_json(python)
-    assert records[0]["tick_loop"] == "compiled (cosim/core/native/shm_ticks.c)"
+    assert records[0]["tick_loop"] == "compiled (cosim/core/native/compiled_ticks.c)"
     assert records[1]["tick_loop"] == "python (observed tick by tick: TickByTick)"
     assert records[0]["rows"] == records[1]["rows"] == len(range(0, 2300, 7))
     files = [(o.out_dir / "results.parquet").read_bytes() for o in (compiled, python)]

@@ -12,8 +12,8 @@ Tick k is t = k * dt (integer ticks, time is never accumulated). Each tick:
 Neither side runs ahead: the plant waits for the commands, the controller for
 the next sensor frame (the dissertation's blocking UDP exchange, Section 5.1).
 
-Two loops run these steps. Over shared memory with an FMU plant, and when every
-observer takes blocks (``block``), the compiled one (``cosim.core.native.shm_ticks``)
+Two loops run these steps. Over shared memory or UDP with an FMU plant, and when every
+observer takes blocks (``block``), the compiled one (``cosim.core.native.compiled_ticks``)
 runs ``TRAJECTORY_BLOCK`` ticks per call in C, the observers told of each block
 after it; otherwise the Python loop, tick by tick, is the reference: the same
 calls of the plant's binary, the same frames, bit-identical results. A block that
@@ -42,8 +42,8 @@ from controller.signals import Signal, selector, signals
 
 from . import handshake
 from .controller_link import ControllerLink
-from .native import shm_ticks
-from .native.shm_ticks import TIMINGS, ShmTicks
+from .native import compiled_ticks
+from .native.compiled_ticks import TIMINGS, CompiledTicks
 from .frames import END_OF_RUN, CommandFrame, ControllerFailed, FrameError, SensorFrame
 from .observer import LoopObserver
 from .plant import FmuPlant, PlantError
@@ -108,8 +108,8 @@ class Lockstep:
             for observer in observers:
                 observer.start(self.columns, self.dt, self.scenario.n_ticks)
                 started.append(observer)
-            if isinstance(compiled, ShmTicks):
-                self.tick_loop = "compiled (cosim/core/native/shm_ticks.c)"
+            if isinstance(compiled, CompiledTicks):
+                self.tick_loop = "compiled (cosim/core/native/compiled_ticks.c)"
                 self._block_by_block(compiled, observers)
             else:
                 self.tick_loop = f"python ({compiled})"
@@ -123,12 +123,12 @@ class Lockstep:
             _tell_the_end(started, status, reason, self._last)
         return status, reason, self._last
 
-    def _compiled_ticks(self, observers: Sequence[LoopObserver]) -> ShmTicks | str:
+    def _compiled_ticks(self, observers: Sequence[LoopObserver]) -> CompiledTicks | str:
         """The compiled loop of this run, or why the ticks run in Python."""
         tick_by_tick = [type(o).__name__ for o in observers if not hasattr(o, "block")]
         if tick_by_tick:
             return f"observed tick by tick: {', '.join(tick_by_tick)}"
-        return ShmTicks.for_run(self.plant, self.link.channel, len(self.reference),
+        return CompiledTicks.for_run(self.plant, self.link.channel, len(self.reference),
                                 len(self.command_frame.values), self.dt, self.scenario.bus.timeout)
 
     def _tick_by_tick(self, observers: Sequence[LoopObserver]) -> None:
@@ -156,8 +156,8 @@ class Lockstep:
                 tick_done(tick, row, t2 - t1, t1 - t0, compute_ns)
             self._last = tick
 
-    def _block_by_block(self, compiled: ShmTicks, observers: Sequence[LoopObserver]) -> None:
-        """The same ticks TRAJECTORY_BLOCK at a time in C (``ShmTicks``), each observer told
+    def _block_by_block(self, compiled: CompiledTicks, observers: Sequence[LoopObserver]) -> None:
+        """The same ticks TRAJECTORY_BLOCK at a time in C (``CompiledTicks``), each observer told
         of a block by ``block``; a block that ends early raises what the Python loop would."""
         n_ticks = self.scenario.n_ticks
         rows = np.zeros((TRAJECTORY_BLOCK, len(self.columns)))
@@ -176,19 +176,19 @@ class Lockstep:
                 self._tick = first + done
                 raise self._block_failure(compiled, rows[done])
 
-    def _block_failure(self, compiled: ShmTicks, row: np.ndarray) -> Exception:
+    def _block_failure(self, compiled: CompiledTicks, row: np.ndarray) -> Exception:
         """The error of the tick that ended a compiled block (``row``: its row so far)."""
         status, tick, plant = compiled.status, self._tick, self.plant
-        if status == shm_ticks.OUTPUTS_FAILED:
+        if status == compiled_ticks.OUTPUTS_FAILED:
             return plant.outputs_error()
-        if status == shm_ticks.NOT_FINITE:
+        if status == compiled_ticks.NOT_FINITE:
             return plant.not_finite_error(row[:len(plant.output_names)])
-        if status == shm_ticks.NO_REPLY:
+        if status == compiled_ticks.NO_REPLY:
             return TransportTimeout(f"no reply within {self.scenario.bus.timeout:g} s")
-        if status == shm_ticks.NOT_A_COMMAND:
-            self.command_frame.decode(self.link.channel.reply_payload(), tick)   # raises why
+        if status == compiled_ticks.NOT_A_COMMAND:
+            self.command_frame.decode(compiled.reply_payload(), tick)   # raises why
             return FrameError(f"the command frame of tick {tick} changed while it was read")
-        if status == shm_ticks.COMMANDS_FAILED:
+        if status == compiled_ticks.COMMANDS_FAILED:
             return plant.commands_error()
         return plant.step_error(tick, compiled.detail)
 

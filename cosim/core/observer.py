@@ -14,7 +14,7 @@ order:
   block of ticks: ``rows`` (n, columns) the rows of ticks ``first_tick`` to
   ``first_tick + n - 1``, ``timings`` (n, 4) int64 their plant, round-trip and
   controller times and each tick's end (``perf_counter_ns``), the columns of
-  ``cosim.core.native.shm_ticks.TIMINGS``; both arrays are overwritten by the
+  ``cosim.core.native.compiled_ticks.TIMINGS``; both arrays are overwritten by the
   next block. An observer without ``block`` makes the loop run tick by tick;
 * ``end(status, reason, last_tick)`` once when the loop stops, also when it
   fails part-way (status ``aborted``, the reason, the last completed tick);

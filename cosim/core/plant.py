@@ -183,7 +183,7 @@ class FmuPlant:
                           f"{self._non_finite()}")
 
     def binary_ports(self) -> BinaryPorts:
-        """What a compiled tick loop calls (``cosim.core.native.shm_ticks``): the addresses
+        """What a compiled tick loop calls (``cosim.core.native.compiled_ticks``): the addresses
         of the component, ``fmi2GetReal``, ``fmi2SetReal`` and ``fmi2DoStep`` (the
         signatures of FMI 2.0), and the value references of the outputs and of the inputs
         bound by ``bind_commands``, as ctypes arrays (kept alive by this plant)."""

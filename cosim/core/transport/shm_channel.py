@@ -338,7 +338,7 @@ class ShmConnectChannel(_ShmChannel):
 
     def compiled_slots(self) -> tuple[int, int] | None:
         """The addresses of the request and the reply slot, for a writer of requests in C
-        (``cosim.core.native.shm_ticks``) that keeps this protocol; None while the block
+        (``cosim.core.native.compiled_ticks``) that keeps this protocol; None while the block
         is not attached or when it is checked (CRCs: not a TSO machine)."""
         if (self._slots is None and not self._try_attach()) or self._slots[0].checked:
             return None

@@ -156,12 +156,15 @@ class _UdpChannel(LockstepChannel):
 
     def _parse(self, nbytes: int, tag: int):
         """``(session, seq, payload)`` of a well-formed datagram with ``tag``, else None."""
+        header = self._header(nbytes, tag)
+        return None if header is None else (*header, bytes(self._view[HEADER.size:nbytes]))
+
+    def _header(self, nbytes: int, tag: int):
+        """``(session, seq)`` of a well-formed datagram with ``tag``, else None."""
         if nbytes < HEADER.size or nbytes > HEADER.size + MAX_PAYLOAD:
             return None
         got_tag, session, seq = HEADER.unpack_from(self._buf)
-        if got_tag != tag:
-            return None
-        return session, seq, bytes(self._view[HEADER.size:nbytes])
+        return (session, seq) if got_tag == tag else None
 
     def _release(self) -> None:
         self._view.release()
@@ -184,6 +187,21 @@ class UdpConnectChannel(_UdpChannel):
         except OSError as exc:
             self._sock.close()
             raise TransportError(f"{endpoint.url}: cannot address the peer: {exc}") from None
+
+    def compiled_socket(self) -> tuple[int, int, int]:
+        """(file descriptor, 1 if busy-polled else 0, session) for a writer of requests in C
+        (``cosim.core.native.compiled_ticks``) that keeps this protocol on this socket and
+        sets ``request_seq`` after it sent more."""
+        return self._sock.fileno(), int(self._busy), self._session
+
+    @property
+    def request_seq(self) -> int:
+        """The seq of the last request sent."""
+        return self._seq
+
+    @request_seq.setter
+    def request_seq(self, seq: int) -> None:
+        self._seq = seq
 
     def send(self, payload: bytes) -> None:
         payload = self._begin_send(payload)
@@ -236,7 +254,9 @@ class UdpListenChannel(_UdpChannel):
         self._session = 0
         self._seq = 0
         self._peer = None
-        self._reply_datagram = b""
+        self._reply_datagram: bytes | memoryview = b""
+        self._reply_buf = bytearray(HEADER.size + MAX_PAYLOAD)   # the replies sent in place
+        self._reply_view = memoryview(self._reply_buf)
         self._replied_at = -math.inf
         self._linger = endpoint.number_option("linger", LINGER)
         try:
@@ -262,18 +282,53 @@ class UdpListenChannel(_UdpChannel):
 
     def _request(self, nbytes: int, address) -> bytes | None:
         """The payload if this datagram is the next request; re-answer duplicates; drop the rest."""
-        parsed = self._parse(nbytes, REQUEST_TAG)
-        if parsed is None:
-            return None
-        session, seq, payload = parsed
+        return bytes(self._view[HEADER.size:nbytes]) if self._next(nbytes, address) else None
+
+    def _next(self, nbytes: int, address) -> bool:
+        """True if the datagram in the buffer is the next request (its session and seq now
+        current); re-answer duplicates; drop the rest."""
+        header = self._header(nbytes, REQUEST_TAG)
+        if header is None:
+            return False
+        session, seq = header
         continues = session == self._session and seq == self._seq + 1
         if continues or (session != self._session and seq == 1):
             self._session, self._seq, self._peer = session, seq, address
             self._reply_datagram = b""
-            return payload
+            return True
         if session == self._session and seq == self._seq and self._reply_datagram:
             self._transmit(self._reply_datagram, address)
-        return None
+        return False
+
+    def slots_in_place(self) -> tuple[memoryview, memoryview]:
+        """The payload areas of the receive buffer and of the reply datagram, for a session
+        that reads each request and writes its reply where they lie (``recv_in_place``,
+        ``send_in_place``; as ``ShmListenChannel.slots_in_place``). The receive buffer is
+        rewritten only while waiting for the next request, the reply (kept to answer
+        duplicates of its request) only once that request came."""
+        return self._view[HEADER.size:], self._reply_view[HEADER.size:]
+
+    def recv_in_place(self, timeout: float) -> int:
+        """``recv`` that leaves the request in the receive buffer; its length in bytes."""
+        self._begin_recv()
+        deadline = time.perf_counter() + timeout
+        while True:
+            received = self._wait_datagram(deadline)
+            if received is None:
+                raise TransportTimeout(f"{self.endpoint}: no request within {timeout:g} s")
+            if self._next(*received):
+                self._received()
+                return received[0] - HEADER.size
+
+    def send_in_place(self, length: int) -> None:
+        """``send`` of the ``length`` bytes written into the reply's payload area."""
+        if not self._may_send:
+            raise self._out_of_turn("send")
+        HEADER.pack_into(self._reply_buf, 0, REPLY_TAG, self._session, self._seq)
+        self._reply_datagram = self._reply_view[:HEADER.size + length]
+        self._transmit(self._reply_datagram, self._peer)
+        self._replied_at = time.perf_counter()
+        self._sent()
 
     def send(self, payload: bytes) -> None:
         payload = self._begin_send(payload)
@@ -286,6 +341,8 @@ class UdpListenChannel(_UdpChannel):
 
     def _release(self) -> None:
         self._linger_for_retransmissions()
+        self._reply_datagram = b""
+        self._reply_view.release()
         super()._release()
 
     def _linger_for_retransmissions(self) -> None:
