@@ -13,7 +13,10 @@ overhead, everything but the plant step and the controller side's compute:
 The controller side's time includes the session's own work (decoding the sensor frame,
 selecting the inputs, the copies of commands and diagnostics); ``kernel_step_median_us`` is
 the compiled kernel's step alone, timed in this process on the inputs the run recorded, so
-that ``controller - kernel`` is that session work. What the overhead is made of is timed in
+that ``controller - kernel`` is that session work. Over shm the orchestrator's ticks run in
+the compiled loop (``cosim.core.native.compiled_ticks``, ``tick_loop`` in each run's
+figures) and the controller side answers in place. What the Python loop's overhead (the
+reference loop, and that of zmq and inproc) is made of is timed in
 this process, piece by piece, on a session opened in-process with the compiled controller
 (``pieces``: per call, the best of five blocks of PIECE_CALLS): on the orchestrator's side
 reading the plant outputs, encoding the sensor frame, decoding the command frame, writing the
@@ -140,9 +143,11 @@ def run(controller: str, compiled: bool, duration: float) -> dict:
         outcome = run_scenario(scenario, build_fmu("RoverPlant"), Path(out), transport="shm")
         if outcome.status != "completed":
             raise RuntimeError(f"{controller}: {outcome.reason}")
-        timing = json.loads((Path(out) / "run.json").read_text())["timing"]
+        record = json.loads((Path(out) / "run.json").read_text())
+        timing = record["timing"]
         kernel = kernel_step_median_us(controller, Path(out) / "results.parquet") if compiled else None
-    figures = {"duration_s": duration, "rtf_total": timing["rtf_total"]}
+    figures = {"duration_s": duration, "tick_loop": record["tick_loop"],
+               "rtf_total": timing["rtf_total"]}
     for part in PARTS:
         figures[f"{part}_mean_us"] = timing[part]["mean_us"]
         figures[f"{part}_p50_us"] = timing[part]["p50_us"]
