@@ -269,20 +269,8 @@ class UdpListenChannel(_UdpChannel):
             raise TransportError(f"{endpoint.url}: bind failed: {exc}") from None
 
     def recv(self, timeout: float) -> bytes:
-        self._begin_recv()
-        deadline = time.perf_counter() + timeout
-        while True:
-            received = self._wait_datagram(deadline)
-            if received is None:
-                raise TransportTimeout(f"{self.endpoint}: no request within {timeout:g} s")
-            payload = self._request(*received)
-            if payload is not None:
-                self._received()
-                return payload
-
-    def _request(self, nbytes: int, address) -> bytes | None:
-        """The payload if this datagram is the next request; re-answer duplicates; drop the rest."""
-        return bytes(self._view[HEADER.size:nbytes]) if self._next(nbytes, address) else None
+        n = self.recv_in_place(timeout)
+        return bytes(self._view[HEADER.size:HEADER.size + n])
 
     def _next(self, nbytes: int, address) -> bool:
         """True if the datagram in the buffer is the next request (its session and seq now
