@@ -78,6 +78,26 @@ def test_without_gcc_a_shm_run_takes_the_python_loop_and_says_why(tmp_path, sing
     assert files[0] == files[1]
 
 
+def test_frames_larger_than_the_slots_leave_the_ticks_to_the_python_loop(tmp_path,
+                                                                          single_wheel_rig_fmu):
+    """Over a shm block with 512-byte slots the rig's frames with 19 reference values fit;
+    with as many references as make the sensor frame one word larger than the slot they do
+    not, and the compiled loop says why it does not apply (the Python loop's send then
+    raises the size error, naming the ?size= option)."""
+    from cosim.core.plant import FmuPlant
+    from cosim.core.transport import connect, free_endpoint, listen
+    endpoint = free_endpoint("shm") + "?size=512"
+    with listen(endpoint) as server, connect(endpoint) as client, \
+            FmuPlant(single_wheel_rig_fmu, 1e-3) as plant:
+        client.send(b"hello")
+        assert server.recv(1.0) == b"hello"
+        n_outputs = len(plant.output_names)
+        assert isinstance(CompiledTicks.for_run(plant, client, 19, 3, 1e-3, 1.0), CompiledTicks)
+        too_many = (512 // 8) - n_outputs
+        assert CompiledTicks.for_run(plant, client, too_many, 3, 1e-3, 1.0) == (
+            f"a frame of {8 * (1 + n_outputs + too_many)} bytes exceeds the transport's 512")
+
+
 def test_a_block_refuses_arrays_of_the_wrong_shape(tmp_path, single_wheel_rig_fmu):
     """``CompiledTicks.run`` checks its arrays before C writes into them."""
     from cosim.core.plant import FmuPlant

@@ -91,8 +91,14 @@ class CompiledTicks:
         if isinstance(channel, ShmConnectChannel):
             if channel.compiled_slots() is None:
                 return "the shared memory block is checked (CRCs on a weakly ordered CPU)"
-        elif not isinstance(channel, UdpConnectChannel):
+            capacity = channel.slot_capacity
+        elif isinstance(channel, UdpConnectChannel):
+            capacity = udp_channel.MAX_PAYLOAD
+        else:
             return f"the transport is not shm or udp ({type(channel).__name__})"
+        frame_bytes = 8 * max(1 + len(plant.output_names) + n_references, 2 + n_answer)
+        if frame_bytes > capacity:     # the Python loop says so, naming the endpoint option
+            return f"a frame of {frame_bytes} bytes exceeds the transport's {capacity}"
         try:
             return cls(plant, channel, n_references, n_answer, dt, timeout_s)
         except NativeUnavailable as err:

@@ -345,6 +345,11 @@ class ShmConnectChannel(_ShmChannel):
         return self._slots[0].address, self._slots[1].address
 
     @property
+    def slot_capacity(self) -> int:
+        """Payload bytes a slot holds (the block is attached: ``compiled_slots``)."""
+        return self._slots[0].capacity
+
+    @property
     def request_seq(self) -> int:
         """The seq of the last request published; a compiled writer sets it after it
         published more."""
