@@ -34,7 +34,6 @@
  */
 #define _GNU_SOURCE
 #include <linux/futex.h>
-#include <math.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <stdint.h>
