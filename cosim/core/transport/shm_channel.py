@@ -110,7 +110,7 @@ class _Slot:
         self.capacity = capacity
         self.checked = checked
         low_half = 0 if sys.byteorder == "little" else 4
-        self.seq_address = futex.address_of(buf, offset + low_half) if futex.AVAILABLE else 0
+        self.seq_address = self.address + low_half if futex.AVAILABLE else 0
         self._length, self._view = 0, self.data[:0]
 
     def write(self, seq: int, payload: bytes) -> None:
@@ -173,11 +173,16 @@ class _ShmChannel(LockstepChannel):
 
     def _wait(self, slot: _Slot, seq: int, deadline: float) -> bytes | None:
         """The message ``seq`` of ``slot``, or None if it was not published by ``deadline``."""
-        meta = slot.meta
-        if meta[SEQ] != seq and not self._spin(meta, seq) and not self._sleep(slot, seq, deadline):
+        if not self._arrived(slot, seq, deadline):
             return None
         payload = slot.read(seq)
         return payload if payload is not None else self._read_back(slot, seq)
+
+    def _arrived(self, slot: _Slot, seq: int, deadline: float) -> bool:
+        """True once ``seq`` is published in ``slot`` (spinning, then asleep), False if not
+        by ``deadline``."""
+        meta = slot.meta
+        return meta[SEQ] == seq or self._spin(meta, seq) or self._sleep(slot, seq, deadline)
 
     def _spin(self, meta: memoryview, seq: int) -> bool:
         """Spin until ``seq`` is published, long or short (``spin.SpinPolicy``); True if it was."""
@@ -282,13 +287,11 @@ class ShmListenChannel(_ShmChannel):
         """``recv`` that leaves the request in the request slot; its length in bytes."""
         self._begin_recv()
         slot, seq = self._slots[0], self._seq + 1
-        meta = slot.meta
-        if meta[SEQ] != seq and not self._spin(meta, seq) \
-                and not self._sleep(slot, seq, time.perf_counter() + timeout):
+        if not self._arrived(slot, seq, time.perf_counter() + timeout):
             raise TransportTimeout(f"{self.endpoint}: no request within {timeout:g} s")
         self._seq = seq
         self._received()
-        return meta[LENGTH]
+        return slot.meta[LENGTH]
 
     def send_in_place(self, length: int) -> None:
         """``send`` of the ``length`` bytes written at the start of the reply slot."""
